@@ -16,6 +16,10 @@ Run: ``python benchmarks/bench_faults.py [--frames N] [--repeats R]``.
 
 from __future__ import annotations
 
+from hil.cli import use_single_threaded_blas
+
+use_single_threaded_blas()  # before numpy loads: measure what `hil` runs
+
 import argparse
 import tempfile
 import time

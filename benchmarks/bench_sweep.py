@@ -22,6 +22,10 @@ Run: ``python benchmarks/bench_sweep.py [--runs N] [--duration S] [--repeats R] 
 
 from __future__ import annotations
 
+from hil.cli import use_single_threaded_blas
+
+use_single_threaded_blas()  # before numpy loads: measure what `hil` runs
+
 import argparse
 import os
 import statistics

@@ -59,9 +59,15 @@ def build_parser() -> argparse.ArgumentParser:
 SINGLE_THREADED_BLAS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def main(argv: list[str] | None = None) -> int:
+def use_single_threaded_blas() -> None:
+    """Set :data:`SINGLE_THREADED_BLAS` where the user has not; call it before numpy loads
+    (``hil`` does; so do the benchmarks, to measure what ``hil`` runs)."""
     for name, value in SINGLE_THREADED_BLAS.items():
         os.environ.setdefault(name, value)
+
+
+def main(argv: list[str] | None = None) -> int:
+    use_single_threaded_blas()
     parser = build_parser()
     args = parser.parse_args(argv)
     prog = f"hil {args.command}"
