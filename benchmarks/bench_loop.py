@@ -4,12 +4,15 @@ Prints (best of ``--repeats`` interleaved runs):
 
 1. the physics-only floor of the PyBullet scenario: the same robot and physics rate, constant
    (zero) torques, no motor model, no ECUs (:func:`hil.world.physics_floor.physics_floor`), for
-   as many steps as the scenario simulates;
+   as many steps as the scenario simulates; and the floor of the scenario's motion: the same
+   bare loop fed, step by step, the wheel torques a run of the scenario applied (recorded once,
+   before the timed runs), so the robot drives the scenario's path with no motor model and no
+   ECUs - what any implementation of the loop pays at least;
 2. the full loop of that scenario (``default``): the wall time of
    ``run_lockstep(..., plots=False)`` end to end (building the node - planning the reference
    included, shown apart -, the run, the summary and its metrics), and of the scheduler loop
    alone (node already built), in wall and CPU time (the process's, less disturbed by other
-   work on a shared machine); ratios to the floor and real-time factors;
+   work on a shared machine); ratios to both floors and real-time factors;
 3. the same for the ideal-plant scenario ``paper-fig4``, and for each ``--ideal-variant``
    (``paper-fig4`` with one more ``KEY=VALUE`` override, e.g. ``firmware.rate_hz=200``);
 4. for each, the time per task per simulated second (sensor, motor, tracker, trace row, plant,
@@ -21,6 +24,10 @@ Run: ``python benchmarks/bench_loop.py [--repeats R] [--duration S] [--ideal-dur
 """
 
 from __future__ import annotations
+
+from hil.cli import use_single_threaded_blas
+
+use_single_threaded_blas()  # before numpy loads: measure what `hil` runs
 
 import argparse
 import tempfile
@@ -36,6 +43,7 @@ from hil.runner import ROLES, TraceWriter, build_node, run_lockstep
 from hil.scenario import Scenario, load_scenario
 from hil.scheduler import PeriodicTask, Scheduler
 from hil.world.physics_floor import physics_floor
+from hil.world.plant import Plant
 
 COMPONENTS = ("sensor", "motor", "tracker", "trace", "plant", "recorder")
 
@@ -67,10 +75,13 @@ def end_to_end(scenario: Scenario, directory: Path) -> float:
     return time.perf_counter() - start
 
 
-def loop(scenario: Scenario, directory: Path, timed: bool) -> tuple[float, float, dict[str, float]]:
+def loop(
+    scenario: Scenario, directory: Path, timed: bool, torques: list | None = None
+) -> tuple[float, float, dict[str, float]]:
     """The scheduler loop of ``scenario`` on a built node, as :func:`hil.runner.run_node` wires
     it (the trace row after each tracker tick); wall and CPU time [s] and, when ``timed``, the
-    wall time of each component [s]."""
+    wall time of each component [s]. With a ``torques`` list, appends to it the (left, right)
+    wheel torques [N m] of each plant step."""
     out = directory / uuid.uuid4().hex
     out.mkdir()
     channel = f"bench-loop-{uuid.uuid4().hex}"
@@ -78,6 +89,8 @@ def loop(scenario: Scenario, directory: Path, timed: bool) -> tuple[float, float
     with ExitStack() as stack:
         node = build_node(scenario, ROLES, lambda: lockstep_bus(channel), stack,
                           out / f"frames.{scenario.log.format}")  # fmt: skip
+        if torques is not None:
+            _record_torques(node.plant, scenario, torques)
         trace = TraceWriter(stack.enter_context(open(out / "trace.csv", "w")), node)
         tasks = []
         for task in node.tasks():
@@ -92,6 +105,22 @@ def loop(scenario: Scenario, directory: Path, timed: bool) -> tuple[float, float
         scheduler.run(scenario.run.duration)
         node.drain(0.0)
         return time.perf_counter() - start, time.process_time() - cpu, spent
+
+
+def _record_torques(plant: Plant, scenario: Scenario, torques: list) -> None:
+    """Make each ``plant.step()`` append its wheel torques ``G k_t i - b w`` [N m] (the speed
+    ``w`` read before the step, as the plant's motor model uses it) to ``torques``."""
+    motor = scenario.robot.motor
+    per_amp, viscous = motor.k_t * motor.gear_ratio, motor.viscous_friction
+    step = plant.step
+
+    def recording_step() -> None:
+        w_left, w_right = plant.wheel_speeds()
+        step()
+        i_left, i_right = plant.motor_currents()
+        torques.append((per_amp * i_left - viscous * w_left, per_amp * i_right - viscous * w_right))
+
+    plant.step = recording_step
 
 
 def _timer(run: Callable[[float], None], spent: dict[str, float], name: str):
@@ -156,8 +185,11 @@ def main(argv: list[str] | None = None) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
+        applied: list[tuple[float, float]] = []
+        loop(pybullet, directory, timed=False, torques=applied)
         for _ in range(args.repeats):
             record("floor", physics_floor(pybullet.robot, dt, steps))
+            record("motion floor", physics_floor(pybullet.robot, dt, steps, applied))
             for name, scenario in cases.items():
                 record(f"{name} reference", reference_time(scenario))
                 record(f"{name} end-to-end", end_to_end(scenario, directory))
@@ -169,25 +201,31 @@ def main(argv: list[str] | None = None) -> None:
                     best[f"{name} timed"] = total
                     breakdown[name] = spent
 
-    floor = best["floor"]
+    floor, motion = best["floor"], best["motion floor"]
     print(f"best of {args.repeats} runs; PyBullet scenario: {label}")
-    print(
-        f"physics-only floor: {steps} steps of {dt:.6g} s in {floor:.3f} s = "
-        f"{floor / steps * 1e6:.2f} us/step, {pybullet.run.duration / floor:.0f}x real time"
-    )
+    for what, seconds in (("physics-only floor", floor), (f"floor of {label}'s motion", motion)):
+        print(
+            f"{what}: {steps} steps of {dt:.6g} s in {seconds:.3f} s = "
+            f"{seconds / steps * 1e6:.2f} us/step, {seconds / floor:.2f}x the floor, "
+            f"{pybullet.run.duration / seconds:.0f}x real time"
+        )
     width = max(len(name) for name in cases) + 12
     print(
-        f"{'':{width}s}{'sim s':>6s}{'seconds':>9s}{'x floor':>9s}{'x real time':>13s}"
-        f"   (reference built in)"
+        f"{'':{width}s}{'sim s':>6s}{'seconds':>9s}{'x floor':>9s}{'x motion':>10s}"
+        f"{'x real time':>13s}   (reference built in)"
     )
     for name, scenario in cases.items():
         duration = scenario.run.duration
         for what in ("end-to-end", "loop", "loop cpu"):
             seconds = best[f"{name} {what}"]
-            ratio = f"{seconds / floor:9.2f}" if name == "pybullet" else f"{'':9s}"
+            ratios = (
+                f"{seconds / floor:9.2f}{seconds / motion:10.2f}"
+                if name == "pybullet"
+                else f"{'':19s}"
+            )
             note = f"   ({best[f'{name} reference']:.3f} s)" if what == "end-to-end" else ""
             print(
-                f"{name + ' ' + what:{width}s}{duration:6.1f}{seconds:9.3f}{ratio}"
+                f"{name + ' ' + what:{width}s}{duration:6.1f}{seconds:9.3f}{ratios}"
                 f"{duration / seconds:13.1f}{note}"
             )
     print("time per simulated second [ms], from the run with a timer around each task")

@@ -269,3 +269,9 @@ def test_physics_floor_times_the_bare_steps():
     short = physics_floor(PARAMS.robot, DT, 200)
     long = physics_floor(PARAMS.robot, DT, 2000)
     assert 0.0 < short < long
+
+
+def test_physics_floor_takes_one_torque_pair_per_step():
+    assert physics_floor(PARAMS.robot, DT, 3, [(0.01, 0.02)] * 3) > 0.0
+    with pytest.raises(ValueError, match="2 torque pairs for 3 steps"):
+        physics_floor(PARAMS.robot, DT, 3, [(0.01, 0.02)] * 2)
