@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 from firmware_model.pid import AntiWindup, Pid, PidGains
+from hil import checks
 from hil.errors import ScenarioError
 
 _TIME_TOLERANCE = 1e-9
@@ -97,32 +98,18 @@ class MotorControllerConfig:
     antiwindup: AntiWindup | str = AntiWindup.CONDITIONAL
 
     def __post_init__(self) -> None:
-        positive = {
-            "rate_hz": "Hz",
-            "wheel_speed_max": "rad/s",
-            "wheel_accel_max": "rad/s^2",
-            "stop_decel": "rad/s^2",
-            "voltage_max": "V",
-            "watchdog_ms": "ms",
-        }
-        for name, unit in positive.items():
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ScenarioError(f"motor controller {name} = {value} {unit}, expected > 0")
-        if not (isinstance(self.ticks_per_rev, int) and self.ticks_per_rev > 0):
-            raise ScenarioError(
-                f"motor controller ticks_per_rev = {self.ticks_per_rev}, expected an int > 0"
-            )
-        if not (math.isfinite(self.speed_filter_tau) and self.speed_filter_tau >= 0.0):
-            raise ScenarioError(
-                f"motor controller speed_filter_tau = {self.speed_filter_tau} s, expected >= 0"
-            )
+        checks.positive_fields(
+            self, "firmware", rate_hz="Hz", wheel_speed_max="rad/s", wheel_accel_max="rad/s^2",
+            stop_decel="rad/s^2", voltage_max="V", watchdog_ms="ms",
+        )  # fmt: skip
+        checks.integer("firmware.ticks_per_rev", self.ticks_per_rev, 1, "ticks/rev")
+        checks.non_negative("firmware.speed_filter_tau", self.speed_filter_tau, "s")
         try:
             object.__setattr__(self, "antiwindup", AntiWindup(self.antiwindup))
         except ValueError:
             raise ScenarioError(
-                f"motor controller antiwindup = {self.antiwindup!r}, expected one of "
-                f"{[m.value for m in AntiWindup]}"
+                f"firmware.antiwindup must be one of {[m.value for m in AntiWindup]}, "
+                f"got {self.antiwindup!r}"
             ) from None
 
 

@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+from hil import checks
 from hil.errors import ScenarioError
 
 
@@ -63,12 +64,10 @@ class PidGains:
     kt: float = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "kd", "kt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ScenarioError(f"PID gain {name} = {value}, expected a finite value >= 0")
-        if not (math.isfinite(self.tf) and self.tf > 0.0):
-            raise ScenarioError(f"PID derivative filter tf = {self.tf} s, expected > 0")
+        checks.non_negative_fields(
+            self, "firmware.gains", kp="V s/rad", ki="V/rad", kd="V s^2/rad", kt="1/s"
+        )
+        checks.positive("firmware.gains.tf", self.tf, "s")
 
 
 class Pid:
@@ -123,8 +122,7 @@ class Pid:
         out_max: float,
         antiwindup: AntiWindup | str = AntiWindup.CONDITIONAL,
     ) -> None:
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ScenarioError(f"PID sample period dt = {dt} s, expected > 0")
+        checks.positive("PID sample period dt", dt, "s")
         if not (math.isfinite(out_min) and math.isfinite(out_max) and out_min < out_max):
             raise ScenarioError(
                 f"PID output limits [{out_min}, {out_max}] V, expected finite with min < max"

@@ -10,7 +10,6 @@ writes any such tree back as TOML, every key included, so a printed scenario can
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import enum
 import math
 import tomllib
@@ -19,6 +18,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
+from hil.checks import did_you_mean
 from hil.errors import ScenarioError
 
 T = TypeVar("T")
@@ -47,7 +47,7 @@ def load_typed(cls: type[T], data: Mapping[str, Any], where: str = "", source: s
     known = {f.name: f for f in dataclasses.fields(cls) if f.init}
     for key in data:
         if key not in known:
-            hint = _suggest(key, known)
+            hint = did_you_mean(key, known)
             raise ScenarioError(_msg(source, f"unknown key {_join(where, key)!r}{hint}"))
     kwargs = {}
     for name, f in known.items():
@@ -192,7 +192,8 @@ def _check_key(cls: type, parts: list[str]) -> None:
         hints = typing.get_type_hints(node)
         if part not in hints:
             where = ".".join(parts[:i])
-            raise ScenarioError(f"--set: unknown key {_join(where, part)!r}{_suggest(part, hints)}")
+            hint = did_you_mean(part, hints)
+            raise ScenarioError(f"--set: unknown key {_join(where, part)!r}{hint}")
         hint = _strip_optional(hints[part])
         if i < len(parts) - 1:
             if not dataclasses.is_dataclass(hint):
@@ -240,11 +241,6 @@ def _toml_value(value: Any) -> str:
         items = (f"{k} = {_toml_value(v)}" for k, v in to_mapping(value).items())
         return "{" + ", ".join(items) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
-
-
-def _suggest(key: str, known: Mapping[str, Any]) -> str:
-    close = difflib.get_close_matches(key, list(known), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _join(prefix: str, key: str) -> str:

@@ -22,13 +22,12 @@ exactly what it did before. Times are the run's, from t = 0 (simulation time in 
 
 from __future__ import annotations
 
-import difflib
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from hil import checks
 from hil.can.codec import Codec, load_database
 from hil.can.faults import FAULT_KINDS, BusOffWindow, FaultInjector, FrameFaults
 from hil.errors import ScenarioError
@@ -47,8 +46,7 @@ def _message_names() -> list[str]:
 def _check_message(key: str, name: str) -> None:
     names = _message_names()
     if name not in names:
-        close = difflib.get_close_matches(name, names, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        hint = checks.did_you_mean(name, names)
         raise ScenarioError(f"{key}: unknown message {name!r}{hint}; DBC messages: {names}")
 
 
@@ -57,10 +55,9 @@ def _check_frame_keys(where: str, values: dict[str, float | None]) -> None:
         if value is None:
             continue
         if key.endswith("_ms"):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ScenarioError(f"{where}.{key} must be >= 0 ms, got {value}")
-        elif not (math.isfinite(value) and 0.0 <= value <= 1.0):
-            raise ScenarioError(f"{where}.{key} must be in [0, 1], got {value}")
+            checks.non_negative(f"{where}.{key}", value, "ms")
+        else:
+            checks.probability(f"{where}.{key}", value)
 
 
 def _check_windows(key: str, windows: tuple[tuple[float, float], ...]) -> None:
@@ -144,13 +141,8 @@ class FaultsSection:
                 raise ScenarioError(
                     f"faults.bus_off_nodes: {node!r} is not a DBC node, expected one of {nodes}"
                 )
-        p = self.pose_outlier_probability
-        if not 0.0 <= p <= 1.0:
-            raise ScenarioError(f"faults.pose_outlier_probability must be in [0, 1], got {p}")
-        if not self.pose_outlier_sigma >= 0.0:
-            raise ScenarioError(
-                f"faults.pose_outlier_sigma must be >= 0 m, got {self.pose_outlier_sigma}"
-            )
+        checks.probability("faults.pose_outlier_probability", self.pose_outlier_probability)
+        checks.non_negative("faults.pose_outlier_sigma", self.pose_outlier_sigma, "m")
         self.plant_faults()  # validates the world faults' keys
 
     # -- what the components take ---------------------------------------------------------

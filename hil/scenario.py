@@ -13,7 +13,6 @@ and ``[firmware]`` is :class:`firmware_model.motor_controller.MotorControllerCon
 
 from __future__ import annotations
 
-import difflib
 import inspect
 import tomllib
 from dataclasses import dataclass, field, fields
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from firmware_model.motor_controller import MotorControllerConfig
+from hil import checks
 from hil.config import apply_overrides, dump_toml, load_typed
 from hil.errors import ScenarioError
 from hil.faults import FaultsSection
@@ -34,18 +34,6 @@ from tracker.kanayama import KanayamaController
 from tracker.pure_pursuit import PurePursuitController
 
 
-def _positive(section: str, **values: float) -> None:
-    for key, value in values.items():
-        if not value > 0.0:
-            raise ScenarioError(f"{section}.{key} must be > 0, got {value}")
-
-
-def _non_negative(section: str, **values: float) -> None:
-    for key, value in values.items():
-        if value < 0.0:
-            raise ScenarioError(f"{section}.{key} must be >= 0, got {value}")
-
-
 @dataclass(frozen=True)
 class RunSection:
     """``[run]``: length of the run [s], the one seed every random stream derives from, and the
@@ -56,9 +44,8 @@ class RunSection:
     settle_threshold: float = 0.05
 
     def __post_init__(self) -> None:
-        _positive("run", duration=self.duration, settle_threshold=self.settle_threshold)
-        if self.seed < 0:
-            raise ScenarioError(f"run.seed must be >= 0, got {self.seed}")
+        checks.positive_fields(self, "run", duration="s", settle_threshold="m")
+        checks.integer("run.seed", self.seed)
 
 
 @dataclass(frozen=True)
@@ -107,7 +94,7 @@ class PlanSection:
     samples: int = _PROBLEM.samples
 
     def __post_init__(self) -> None:
-        _non_negative("reference.plan", start_speed=self.start_speed, goal_speed=self.goal_speed)
+        checks.non_negative_fields(self, "reference.plan", start_speed="m/s", goal_speed="m/s")
 
 
 @dataclass(frozen=True)
@@ -135,15 +122,10 @@ class ReferenceSection:
     plan: PlanSection = field(default_factory=PlanSection)
 
     def __post_init__(self) -> None:
-        _positive(
-            "reference",
-            period=self.period,
-            amplitude=self.amplitude,
-            radius=self.radius,
-            speed=self.speed,
-            length=self.length,
-            rate_hz=self.rate_hz,
-        )
+        checks.positive_fields(
+            self, "reference", period="s", amplitude="m", radius="m", speed="m/s", length="m",
+            rate_hz="Hz",
+        )  # fmt: skip
         if self.kind == "csv" and not self.path:
             raise ScenarioError('reference.path must name a CSV file when reference.kind = "csv"')
 
@@ -167,8 +149,8 @@ class PlantSection:
     lag_tau: float = 0.0
 
     def __post_init__(self) -> None:
-        _positive("plant", rate_hz=self.rate_hz, noise_period=self.noise_period)
-        _non_negative("plant", sigma_wheel=self.sigma_wheel, lag_tau=self.lag_tau)
+        checks.positive_fields(self, "plant", rate_hz="Hz", noise_period="s")
+        checks.non_negative_fields(self, "plant", sigma_wheel="rad/s", lag_tau="s")
 
 
 @dataclass(frozen=True)
@@ -182,10 +164,8 @@ class SensorSection:
     latency: float = 0.0
 
     def __post_init__(self) -> None:
-        _positive("sensor", rate_hz=self.rate_hz)
-        _non_negative(
-            "sensor", sigma_xy=self.sigma_xy, sigma_theta=self.sigma_theta, latency=self.latency
-        )
+        checks.positive("sensor.rate_hz", self.rate_hz, "Hz")
+        checks.non_negative_fields(self, "sensor", sigma_xy="m", sigma_theta="rad", latency="s")
 
 
 def _default(cls: type, name: str) -> Any:
@@ -223,7 +203,7 @@ class ControllerSection:
     rate_hz: float = 50.0
 
     def __post_init__(self) -> None:
-        _positive("controller", rate_hz=self.rate_hz)
+        checks.positive("controller.rate_hz", self.rate_hz, "Hz")
 
     def parameters(self) -> dict[str, Any]:
         """The keyword arguments of :func:`tracker.make_controller` for the selected kind."""
@@ -272,7 +252,7 @@ class BusSection:
     bitrate: int = 500_000
 
     def __post_init__(self) -> None:
-        _positive("bus", bitrate=self.bitrate)
+        checks.positive("bus.bitrate", self.bitrate, "bit/s")
 
 
 @dataclass(frozen=True)
@@ -342,9 +322,10 @@ def _scenario_text(spec: str) -> tuple[str, str]:
             raise ScenarioError(f"{path}: cannot read the scenario file: {exc}") from None
     names = builtin_names()
     if spec not in names:
-        close = difflib.get_close_matches(spec, names, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
         choices = ", ".join(names)
-        raise ScenarioError(f"unknown scenario {spec!r}{hint}; built-in: {choices}; or a FILE.toml")
+        raise ScenarioError(
+            f"unknown scenario {spec!r}{checks.did_you_mean(spec, names)}; built-in: {choices}; "
+            "or a FILE.toml"
+        )
     text = resources.files("hil.scenarios").joinpath(f"{spec}.toml").read_text(encoding="utf-8")
     return text, spec

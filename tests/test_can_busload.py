@@ -122,9 +122,9 @@ def test_meter_skips_error_and_fd_frames():
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: BusLoadMeter(bitrate=0), "bitrate = 0 bit/s"),
-        (lambda: BusLoadMeter().load(0.0), "duration = 0.0 s"),
-        (lambda: BusLoadMeter().peak(-1.0), "window = -1.0 s"),
+        (lambda: BusLoadMeter(bitrate=0), "bitrate must be > 0 bit/s, got 0"),
+        (lambda: BusLoadMeter().load(0.0), "duration must be > 0 s, got 0.0"),
+        (lambda: BusLoadMeter().peak(-1.0), "window must be > 0 s, got -1.0"),
     ],
 )
 def test_meter_validates_its_arguments(call, match):

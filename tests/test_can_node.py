@@ -209,7 +209,7 @@ def test_bus_errors_are_counted(request):
 
 def test_construction_is_validated(pair):
     tracker, _, _ = pair
-    with pytest.raises(ScenarioError, match=r"Tracker rate_hz = 0\.0 Hz, expected > 0"):
+    with pytest.raises(ScenarioError, match=r"Tracker rate_hz must be > 0 Hz, got 0\.0"):
         Tracker(tracker.bus, CODEC, 0.0)
 
     class Stranger(Tracker):

@@ -185,12 +185,18 @@ def test_outputs_stay_within_limits_whatever_arrives(events):
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        ({"rate_hz": 0.0}, "rate_hz = 0.0 Hz"),
-        ({"watchdog_ms": -1.0}, "watchdog_ms = -1.0 ms"),
-        ({"voltage_max": math.inf}, "voltage_max = inf V"),
-        ({"ticks_per_rev": 1.5}, "ticks_per_rev = 1.5"),
-        ({"speed_filter_tau": -0.1}, "speed_filter_tau = -0.1 s"),
-        ({"antiwindup": "magic"}, "antiwindup = 'magic'"),
+        ({"rate_hz": 0.0}, "firmware.rate_hz must be > 0 Hz, got 0.0"),
+        ({"watchdog_ms": -1.0}, "firmware.watchdog_ms must be > 0 ms, got -1.0"),
+        (
+            {"voltage_max": math.inf},
+            r"firmware.voltage_max must be a finite number \(in V\), got inf",
+        ),
+        (
+            {"ticks_per_rev": 1.5},
+            "firmware.ticks_per_rev must be an integer >= 1 ticks/rev, got 1.5",
+        ),
+        ({"speed_filter_tau": -0.1}, "firmware.speed_filter_tau must be >= 0 s, got -0.1"),
+        ({"antiwindup": "magic"}, "firmware.antiwindup must be one of .*, got 'magic'"),
     ],
 )
 def test_config_is_validated(changes, match):

@@ -157,10 +157,10 @@ def test_reset_forgets_everything():
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: PidGains(kp=-1.0, ki=0.0), "PID gain kp = -1.0"),
-        (lambda: PidGains(kp=1.0, ki=math.nan), "PID gain ki = nan"),
-        (lambda: PidGains(kp=1.0, ki=1.0, tf=0.0), "tf = 0.0 s, expected > 0"),
-        (lambda: Pid(GAINS, 0.0, -1, 1), "dt = 0.0 s"),
+        (lambda: PidGains(kp=-1.0, ki=0.0), "firmware.gains.kp must be >= 0 V s/rad, got -1.0"),
+        (lambda: PidGains(kp=1.0, ki=math.nan), "firmware.gains.ki must be a finite number"),
+        (lambda: PidGains(kp=1.0, ki=1.0, tf=0.0), "firmware.gains.tf must be > 0 s, got 0.0"),
+        (lambda: Pid(GAINS, 0.0, -1, 1), "PID sample period dt must be > 0 s, got 0.0"),
         (lambda: Pid(GAINS, DT, 1, -1), r"limits \[1, -1\] V"),
         (lambda: Pid(GAINS, DT, -1, 1, "windup"), "antiwindup = 'windup'"),
     ],

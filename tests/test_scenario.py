@@ -46,7 +46,7 @@ def test_overrides_apply_in_order():
             ["controler.kind=x"],
             r"unknown key 'controler' \(did you mean 'controller'\?\)",
         ),
-        ("default", ["run.duration=-1"], r"run.duration must be > 0, got -1"),
+        ("default", ["run.duration=-1"], r"run.duration must be > 0 s, got -1"),
         ("default", ["plant.type=mujoco"], r"plant.type must be one of 'pybullet', 'ideal'"),
         ("nope/missing.toml", [], r"nope/missing.toml: scenario file not found"),
     ],

@@ -106,7 +106,7 @@ def test_variants_are_registered_by_name_with_their_parameters():
         (ScheduledGains, {"zeta": 1.0}, r"zeta must be in \(0, 1\).*got 1.0"),
         (ScheduledGains, {"g": -1.0}, r"g must be > 0 1/m\^2, got -1.0"),
         (ConstantPoleGains, {"omega_n": 0.0}, r"omega_n must be > 0 rad/s, got 0.0"),
-        (ConstantPoleGains, {"u_r1_min": math.nan}, r"u_r1_min must be finite"),
+        (ConstantPoleGains, {"u_r1_min": math.nan}, r"u_r1_min must be a finite number"),
         (LyapunovGains, {"k2_bar": "40"}, r"k2_bar must be a number \(in 1/m\^2\), got '40'"),
     ],
 )

@@ -52,7 +52,7 @@ def test_wheel_directions_for_a_left_turn():
     [
         ((0.1, 0.0, 0.0, R, 10.0), ScenarioError, r"track_width must be > 0 m, got 0.0"),
         ((0.1, 0.0, L, -R, 10.0), ScenarioError, r"wheel_radius must be > 0 m, got -0.05"),
-        ((0.1, 0.0, L, R, math.inf), ScenarioError, r"wheel_speed_max must be finite"),
+        ((0.1, 0.0, L, R, math.inf), ScenarioError, r"wheel_speed_max must be a finite number"),
         ((math.nan, 0.0, L, R, 10.0), TrackerInputError, r"finite v \[m/s\]"),
     ],
 )

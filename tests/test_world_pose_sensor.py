@@ -142,10 +142,10 @@ def test_same_seed_same_measurements():
 @pytest.mark.parametrize(
     ("kwargs", "words"),
     [
-        ({"rate_hz": 0.0}, ["sensor.rate_hz", "> 0", "[Hz]"]),
-        ({"sigma_xy": -0.1}, ["sensor.sigma_xy", ">= 0", "[m]", "-0.1"]),
-        ({"sigma_theta": math.nan}, ["sensor.sigma_theta", "[rad]"]),
-        ({"latency": -1.0}, ["sensor.latency", "[s]"]),
+        ({"rate_hz": 0.0}, ["sensor.rate_hz", "> 0", " Hz"]),
+        ({"sigma_xy": -0.1}, ["sensor.sigma_xy", ">= 0", " m", "-0.1"]),
+        ({"sigma_theta": math.nan}, ["sensor.sigma_theta", " rad"]),
+        ({"latency": -1.0}, ["sensor.latency", " s"]),
         ({"outlier_probability": 1.5}, ["sensor.outlier_probability", "[0, 1]", "1.5"]),
         ({"dropouts": ((1.0, 0.5),)}, ["sensor.dropouts", "start < end"]),
         ({"sigma_xy": 0.01}, ["numpy.random.Generator", "NoneType"]),

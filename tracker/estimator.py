@@ -23,7 +23,8 @@ from typing import Protocol
 
 import numpy as np
 
-from tracker import mat3, params
+from hil import checks
+from tracker import mat3
 from tracker.errors import TrackerInputError
 from tracker.frames import check_pose, check_time, wrap_angle
 
@@ -104,11 +105,11 @@ class EstimatorBase(ABC):
         sigma_theta: float = 0.02,
         timeout: float = 0.5,
     ) -> None:
-        self.track_width = params.positive("track_width", track_width, "m")
-        self.wheel_radius = params.positive("wheel_radius", wheel_radius, "m")
-        self.sigma_xy = params.positive("sigma_xy", sigma_xy, "m")
-        self.sigma_theta = params.positive("sigma_theta", sigma_theta, "rad")
-        self.timeout = params.positive("timeout", timeout, "s")
+        self.track_width = checks.positive("track_width", track_width, "m")
+        self.wheel_radius = checks.positive("wheel_radius", wheel_radius, "m")
+        self.sigma_xy = checks.positive("sigma_xy", sigma_xy, "m")
+        self.sigma_theta = checks.positive("sigma_theta", sigma_theta, "rad")
+        self.timeout = checks.positive("timeout", timeout, "s")
         # the default measurement covariance (an immutable Mat3, shared)
         self._R = mat3.diagonal(self.sigma_xy**2, self.sigma_xy**2, self.sigma_theta**2)
         self.reset(0.0, (0.0, 0.0, 0.0))
@@ -177,11 +178,11 @@ class EstimatorBase(ABC):
         """R as a :mod:`tracker.mat3` matrix."""
         if sigma_xy is None and sigma_theta is None:
             return self._R
-        s_xy = self.sigma_xy if sigma_xy is None else params.positive("sigma_xy", sigma_xy, "m")
+        s_xy = self.sigma_xy if sigma_xy is None else checks.positive("sigma_xy", sigma_xy, "m")
         s_th = (
             self.sigma_theta
             if sigma_theta is None
-            else params.positive("sigma_theta", sigma_theta, "rad")
+            else checks.positive("sigma_theta", sigma_theta, "rad")
         )
         return mat3.diagonal(s_xy * s_xy, s_xy * s_xy, s_th * s_th)
 

@@ -11,8 +11,8 @@ import importlib
 import inspect
 from typing import Any
 
+from hil import checks
 from hil.errors import ScenarioError
-from tracker import params
 from tracker.control import Controller
 from tracker.estimator import EstimatorBase
 from tracker.gains import GAIN_VARIANTS, gain_parameters
@@ -38,15 +38,15 @@ def make_controller(kind: str, **parameters: Any) -> Controller:
     """
     given = {key: value for key, value in parameters.items() if value is not None}
     if kind not in CONTROLLER_KINDS:
-        params.check_names("controller kind", {kind: None}, CONTROLLER_KINDS)
-    params.check_names(f"controller {kind!r} parameter", given, CONTROLLER_KINDS[kind])
+        checks.check_names("controller kind", {kind: None}, CONTROLLER_KINDS)
+    checks.check_names(f"controller {kind!r} parameter", given, CONTROLLER_KINDS[kind])
     if kind == "pure_pursuit":
         return PurePursuitController(**given)
     if kind == "kanayama":
         return KanayamaController(**given)
     variant = given.pop("gains", "scheduled")
     if variant not in GAIN_VARIANTS:
-        params.check_names("controller.gains variant", {variant: None}, GAIN_VARIANTS)
+        checks.check_names("controller.gains variant", {variant: None}, GAIN_VARIANTS)
     wrong = sorted(set(given) - set(gain_parameters(variant)))
     if wrong:
         raise ScenarioError(
@@ -68,7 +68,7 @@ ESTIMATOR_KINDS: dict[str, str] = {
 def estimator_class(kind: str) -> type[EstimatorBase]:
     """The class of estimator ``kind``."""
     if kind not in ESTIMATOR_KINDS:
-        params.check_names("estimator kind", {kind: None}, ESTIMATOR_KINDS)
+        checks.check_names("estimator kind", {kind: None}, ESTIMATOR_KINDS)
     module, name = ESTIMATOR_KINDS[kind].split(":")
     return getattr(importlib.import_module(module), name)
 
@@ -100,7 +100,7 @@ def make_estimator(kind: str = "ekf", **parameters: Any) -> EstimatorBase:
     """
     given = {key: value for key, value in parameters.items() if value is not None}
     known = estimator_parameters(kind)
-    params.check_names(f"estimator {kind!r} parameter", given, known)
+    checks.check_names(f"estimator {kind!r} parameter", given, known)
     for name, parameter in known.items():
         if parameter.default is inspect.Parameter.empty and name not in given:
             raise ScenarioError(f"estimator {kind!r} needs {name!r} (robot geometry, in m)")

@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Protocol
 
-from tracker import params
+from hil import checks
 
 
 class GainSchedule(Protocol):
@@ -49,8 +49,8 @@ class ScheduledGains:
     name = "scheduled"
 
     def __post_init__(self) -> None:
-        params.damping("zeta", self.zeta)
-        params.positive("g", self.g, "1/m^2")
+        checks.damping("zeta", self.zeta)
+        checks.positive("g", self.g, "1/m^2")
 
     def __call__(self, u_r1: float, u_r2: float) -> tuple[float, float, float]:
         omega_n = math.sqrt(u_r2 * u_r2 + self.g * u_r1 * u_r1)  # (18)
@@ -83,9 +83,9 @@ class ConstantPoleGains:
     name = "constant_poles"
 
     def __post_init__(self) -> None:
-        params.damping("zeta", self.zeta)
-        params.positive("omega_n", self.omega_n, "rad/s")
-        params.positive("u_r1_min", self.u_r1_min, "m/s")
+        checks.damping("zeta", self.zeta)
+        checks.positive("omega_n", self.omega_n, "rad/s")
+        checks.positive("u_r1_min", self.u_r1_min, "m/s")
 
     def __call__(self, u_r1: float, u_r2: float) -> tuple[float, float, float]:
         k13 = 2.0 * self.zeta * self.omega_n  # (15)
@@ -120,9 +120,9 @@ class LyapunovGains:
     name = "lyapunov"
 
     def __post_init__(self) -> None:
-        params.positive("k1", self.k1, "1/s")
-        params.positive("k2_bar", self.k2_bar, "1/m^2")
-        params.positive("k3", self.k3, "1/s")
+        checks.positive("k1", self.k1, "1/s")
+        checks.positive("k2_bar", self.k2_bar, "1/m^2")
+        checks.positive("k3", self.k3, "1/s")
 
     def __call__(self, u_r1: float, u_r2: float) -> tuple[float, float, float]:
         return self.k1, self.k2_bar * abs(u_r1), self.k3  # (20)

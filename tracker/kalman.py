@@ -28,8 +28,8 @@ from __future__ import annotations
 from abc import abstractmethod
 from typing import NamedTuple
 
-from hil.errors import ScenarioError
-from tracker import mat3, params
+from hil import checks
+from tracker import mat3
 from tracker.estimator import EstimatorBase, UpdateOutcome
 from tracker.frames import check_pose, check_time, wrap_angle
 from tracker.mat3 import Mat3, Vec3
@@ -81,15 +81,10 @@ class KalmanPoseEstimator(EstimatorBase):
         late_horizon: float = 0.25,
         reinit_after: int = 15,
     ) -> None:
-        self.wheel_noise = params.non_negative("wheel_noise", wheel_noise, "m^(1/2)")
-        self.gate_threshold = params.positive("gate_threshold", gate_threshold, "(chi-square)")
-        self.late_horizon = params.non_negative("late_horizon", late_horizon, "s")
-        if isinstance(reinit_after, bool) or not isinstance(reinit_after, int) or reinit_after < 0:
-            raise ScenarioError(
-                f"reinit_after must be an integer >= 0 (consecutive rejections), "
-                f"got {reinit_after!r}"
-            )
-        self.reinit_after = reinit_after
+        self.wheel_noise = checks.non_negative("wheel_noise", wheel_noise, "m^(1/2)")
+        self.gate_threshold = checks.positive("gate_threshold", gate_threshold, "(chi-square)")
+        self.late_horizon = checks.non_negative("late_horizon", late_horizon, "s")
+        self.reinit_after = checks.integer("reinit_after", reinit_after, 0, "rejections")
         super().__init__(track_width, wheel_radius, sigma_xy, sigma_theta, timeout)
 
     # -- the two operations a subclass implements -------------------------------------------

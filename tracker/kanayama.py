@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hil import checks
 from planner.trajectory import Trajectory
-from tracker import params
 from tracker.control import ControlOutput
 from tracker.frames import check_pose, check_time, tracking_error
 
@@ -42,9 +42,9 @@ class KanayamaController:
     kind = "kanayama"
 
     def __post_init__(self) -> None:
-        params.positive("k_x", self.k_x, "1/s")
-        params.positive("k_y", self.k_y, "1/m^2")
-        params.positive("k_theta", self.k_theta, "1/m")
+        checks.positive("k_x", self.k_x, "1/s")
+        checks.positive("k_y", self.k_y, "1/m^2")
+        checks.positive("k_theta", self.k_theta, "1/m")
 
     def compute(
         self, t: float, pose: tuple[float, float, float], reference: Trajectory

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hil import checks
 from planner.trajectory import Trajectory
-from tracker import params
 from tracker.control import ControlOutput
 from tracker.frames import check_pose, check_time, tracking_error
 
@@ -50,8 +50,8 @@ class PurePursuitController:
     _reference: Trajectory | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        params.positive("lookahead", self.lookahead, "m")
-        params.positive("search_distance", self.search_distance, "m")
+        checks.positive("lookahead", self.lookahead, "m")
+        checks.positive("search_distance", self.search_distance, "m")
 
     def compute(
         self, t: float, pose: tuple[float, float, float], reference: Trajectory

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from tracker import mat3, params
+from hil import checks
+from tracker import mat3
 from tracker.frames import wrap_angle
 from tracker.kalman import KalmanPoseEstimator
 from tracker.mat3 import Mat3, Vec3
@@ -55,9 +56,9 @@ class UkfPoseEstimator(KalmanPoseEstimator):
     def __init__(
         self, *args: object, alpha: float = 0.5, beta: float = 2.0, kappa: float = 0.0, **kwargs
     ) -> None:
-        alpha = params.positive("alpha", alpha, "(sigma point spread)")
-        beta = params.non_negative("beta", beta, "")
-        kappa = params.non_negative("kappa", kappa, "")
+        alpha = checks.positive("alpha", alpha, "(sigma point spread)")
+        beta = checks.non_negative("beta", beta, "")
+        kappa = checks.non_negative("kappa", kappa, "")
         points = MerweScaledSigmaPoints(3, alpha=alpha, beta=beta, kappa=kappa, subtract=_residual)
         self._points = points
         self._ukf = UnscentedKalmanFilter(

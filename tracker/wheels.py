@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from tracker import params
+from hil import checks
 from tracker.errors import TrackerInputError
 
 
@@ -51,9 +51,9 @@ def wheel_setpoints(
         paper), which keeps the commanded curvature omega / v, and thus the path, while
         slowing down along it.
     """
-    params.positive("track_width", track_width, "m")
-    params.positive("wheel_radius", wheel_radius, "m")
-    params.positive("wheel_speed_max", wheel_speed_max, "rad/s")
+    checks.positive("track_width", track_width, "m")
+    checks.positive("wheel_radius", wheel_radius, "m")
+    checks.positive("wheel_speed_max", wheel_speed_max, "rad/s")
     if not (math.isfinite(v) and math.isfinite(omega)):
         raise TrackerInputError(
             f"wheel setpoints need finite v [m/s] and omega [rad/s], got {v!r}, {omega!r}"

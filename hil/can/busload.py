@@ -18,11 +18,10 @@ counted in :attr:`BusLoadMeter.skipped` and add no bits.
 
 from __future__ import annotations
 
-import math
-
 import can
 import numpy as np
 
+from hil import checks
 from hil.errors import ProtocolError, ScenarioError
 
 FIXED_TAIL_BITS = 13
@@ -233,8 +232,7 @@ class BusLoadMeter:
     """
 
     def __init__(self, bitrate: int = 500_000, batch: int = 4096) -> None:
-        if not (bitrate > 0 and math.isfinite(bitrate)):
-            raise ScenarioError(f"bus bitrate = {bitrate} bit/s, expected > 0")
+        checks.positive("bus bitrate", bitrate, "bit/s")
         if batch < 1:
             raise ScenarioError(f"bus-load batch = {batch} frames, expected >= 1")
         self.bitrate = bitrate
@@ -298,14 +296,12 @@ class BusLoadMeter:
 
     def load(self, duration: float) -> float:
         """Mean bus load over ``duration`` [s]: bits / (bitrate * duration), a fraction."""
-        if not (duration > 0.0 and math.isfinite(duration)):
-            raise ScenarioError(f"bus-load duration = {duration} s, expected > 0")
+        checks.positive("bus-load duration", duration, "s")
         return self.bits / (self.bitrate * duration)
 
     def peak(self, window: float) -> float:
         """Highest load over windows ``[k w, (k+1) w)`` of the frames' timestamps, a fraction."""
-        if not (window > 0.0 and math.isfinite(window)):
-            raise ScenarioError(f"bus-load window = {window} s, expected > 0")
+        checks.positive("bus-load window", window, "s")
         bits = self.frame_bits()
         if bits.size == 0:
             return 0.0

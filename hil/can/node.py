@@ -32,9 +32,10 @@ from typing import ClassVar, NamedTuple
 
 import can
 
+from hil import checks
 from hil.can.codec import Codec, MessageInfo
 from hil.can.e2e import MAX_COUNTER_DELTA, AliveCounter, E2eReceiver, frame_crc
-from hil.errors import ProtocolError, ScenarioError
+from hil.errors import ProtocolError
 
 REJECTION_REASONS = (
     "frame_type",
@@ -104,8 +105,7 @@ class Ecu(abc.ABC):
         rate_hz: float,
         max_counter_delta: int = MAX_COUNTER_DELTA,
     ) -> None:
-        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-            raise ScenarioError(f"{type(self).__name__} rate_hz = {rate_hz} Hz, expected > 0")
+        checks.positive(f"{type(self).__name__} rate_hz", rate_hz, "Hz")
         if self.node not in codec.nodes:
             raise ProtocolError(f"ECU node {self.node!r} is not a DBC node {list(codec.nodes)}")
         self.bus = bus

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hil import checks
 from hil.errors import ScenarioError
 from hil.world.encoder import Encoder
 from hil.world.params import EncoderParams
@@ -57,8 +58,7 @@ class SlipPatch:
                 "faults.slip_patch must be [x_min, y_min, x_max, y_max, friction] with "
                 f"x_min < x_max and y_min < y_max [m], got {list(values)}"
             )
-        if self.friction < 0.0:
-            raise ScenarioError(f"faults.slip_patch friction must be >= 0 [-], got {self.friction}")
+        checks.non_negative("faults.slip_patch friction", self.friction)
 
     @property
     def center(self) -> tuple[float, float]:
@@ -79,15 +79,8 @@ class VoltageDrop:
     voltage_max: float
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.time) and self.time >= 0.0):
-            raise ScenarioError(
-                f"faults.motor_voltage_drop time must be a finite number >= 0 s, got {self.time}"
-            )
-        if not (math.isfinite(self.voltage_max) and self.voltage_max > 0.0):
-            raise ScenarioError(
-                "faults.motor_voltage_drop voltage must be a finite number > 0 V, got "
-                f"{self.voltage_max}"
-            )
+        checks.non_negative("faults.motor_voltage_drop time", self.time, "s")
+        checks.positive("faults.motor_voltage_drop voltage", self.voltage_max, "V")
 
 
 @dataclass(frozen=True)
@@ -110,14 +103,8 @@ class PlantFaults:
     encoder_glitch_ticks: int = 0
 
     def __post_init__(self) -> None:
-        p = self.encoder_glitch_probability
-        if not (math.isfinite(p) and 0.0 <= p <= 1.0):
-            raise ScenarioError(f"faults.encoder_glitch_probability must be in [0, 1], got {p}")
-        ticks = self.encoder_glitch_ticks
-        if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0:
-            raise ScenarioError(
-                f"faults.encoder_glitch_ticks must be an integer >= 0 ticks, got {ticks!r}"
-            )
+        p = checks.probability("faults.encoder_glitch_probability", self.encoder_glitch_probability)
+        ticks = checks.integer("faults.encoder_glitch_ticks", self.encoder_glitch_ticks, 0, "ticks")
         if p > 0.0 and ticks < 1:
             raise ScenarioError(
                 f"faults.encoder_glitch_ticks must be >= 1 tick when "

@@ -14,17 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from hil import checks
 from hil.errors import ScenarioError
-
-
-def _check_positive(owner: str, name: str, value: float, unit: str) -> None:
-    if not (math.isfinite(value) and value > 0.0):
-        raise ScenarioError(f"{owner}.{name} must be a finite number > 0 {unit}, got {value!r}")
-
-
-def _check_nonnegative(owner: str, name: str, value: float, unit: str) -> None:
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ScenarioError(f"{owner}.{name} must be a finite number >= 0 {unit}, got {value!r}")
 
 
 def check_plant_args(
@@ -38,8 +29,7 @@ def check_plant_args(
         Unless ``dt`` [s] is finite and > 0, ``initial_pose`` is three finite numbers
         [m, m, rad] and ``sigma_wheel`` [rad/s] is finite and >= 0.
     """
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-        raise ScenarioError(f"physics period dt must be a finite number > 0 s, got {dt!r}")
+    checks.positive("physics period dt", dt, "s")
     try:
         pose = tuple(float(c) for c in initial_pose)
     except (TypeError, ValueError):
@@ -48,11 +38,7 @@ def check_plant_args(
         raise ScenarioError(
             f"robot.initial_pose must be [x, y, theta] in m, m, rad (finite), got {initial_pose!r}"
         )
-    if not (isinstance(sigma_wheel, int | float) and math.isfinite(sigma_wheel)):
-        raise ScenarioError(
-            f"plant.sigma_wheel must be a finite number [rad/s], got {sigma_wheel!r}"
-        )
-    _check_nonnegative("plant", "sigma_wheel", sigma_wheel, "[rad/s]")
+    checks.non_negative("plant.sigma_wheel", sigma_wheel, "rad/s")
     return pose
 
 
@@ -78,11 +64,10 @@ class Caster:
     clearance: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("x", "y"):
-            if not math.isfinite(getattr(self, name)):
-                raise ScenarioError(f"caster.{name} must be finite [m], got {getattr(self, name)}")
-        _check_positive("caster", "radius", self.radius, "[m]")
-        _check_nonnegative("caster", "clearance", self.clearance, "[m]")
+        checks.number("caster.x", self.x, "m")
+        checks.number("caster.y", self.y, "m")
+        checks.positive("caster.radius", self.radius, "m")
+        checks.non_negative("caster.clearance", self.clearance, "m")
 
 
 @dataclass(frozen=True)
@@ -151,28 +136,20 @@ class RobotParams:
     settle_time: float = 0.25
 
     def __post_init__(self) -> None:
-        for name, unit in (
-            ("wheel_radius", "[m]"),
-            ("track_width", "[m]"),
-            ("wheel_width", "[m]"),
-            ("wheel_mass", "[kg]"),
-            ("chassis_mass", "[kg]"),
-        ):
-            _check_positive("robot", name, getattr(self, name), unit)
-        for name, unit in (
-            ("wheel_friction", "[-]"),
-            ("caster_friction", "[-]"),
-            ("floor_friction", "[-]"),
-            ("rolling_friction", "[m]"),
-            ("settle_time", "[s]"),
-        ):
-            _check_nonnegative("robot", name, getattr(self, name), unit)
+        checks.positive_fields(
+            self, "robot", wheel_radius="m", track_width="m", wheel_width="m", wheel_mass="kg",
+            chassis_mass="kg",
+        )  # fmt: skip
+        checks.non_negative_fields(
+            self, "robot", wheel_friction="", caster_friction="", floor_friction="",
+            rolling_friction="m", settle_time="s",
+        )  # fmt: skip
         if len(self.chassis_size) != 3:
             raise ScenarioError(
                 f"robot.chassis_size must be [length, width, height] in m, got {self.chassis_size}"
             )
         for i, size in enumerate(self.chassis_size):
-            _check_positive("robot", f"chassis_size[{i}]", size, "[m]")
+            checks.positive(f"robot.chassis_size[{i}]", size, "m")
         if len(self.chassis_offset) != 2 or not all(map(math.isfinite, self.chassis_offset)):
             raise ScenarioError(
                 f"robot.chassis_offset must be finite [x, z] in m, got {self.chassis_offset}"
@@ -237,17 +214,13 @@ class DcMotorParams:
     viscous_friction: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, unit in (
-            ("voltage_max", "[V]"),
-            ("resistance", "[ohm]"),
-            ("k_t", "[N m/A]"),
-            ("k_e", "[V s/rad]"),
-            ("gear_ratio", "[-]"),
-        ):
-            _check_positive("motor", name, getattr(self, name), unit)
+        checks.positive_fields(
+            self, "motor", voltage_max="V", resistance="ohm", k_t="N m/A", k_e="V s/rad",
+            gear_ratio="",
+        )  # fmt: skip
         if self.current_limit is not None:
-            _check_positive("motor", "current_limit", self.current_limit, "[A]")
-        _check_nonnegative("motor", "viscous_friction", self.viscous_friction, "[N m s/rad]")
+            checks.positive("motor.current_limit", self.current_limit, "A")
+        checks.non_negative("motor.viscous_friction", self.viscous_friction, "N m s/rad")
 
     @property
     def no_load_speed(self) -> float:
@@ -268,14 +241,7 @@ class EncoderParams:
     ticks_per_rev: int = 40960
 
     def __post_init__(self) -> None:
-        if isinstance(self.ticks_per_rev, bool) or not isinstance(self.ticks_per_rev, int):
-            raise ScenarioError(
-                f"encoder.ticks_per_rev must be an integer, got {self.ticks_per_rev!r}"
-            )
-        if self.ticks_per_rev < 1:
-            raise ScenarioError(
-                f"encoder.ticks_per_rev must be >= 1 tick/rev, got {self.ticks_per_rev}"
-            )
+        checks.integer("encoder.ticks_per_rev", self.ticks_per_rev, 1, "ticks/rev")
 
 
 @dataclass(frozen=True)
@@ -303,5 +269,5 @@ class PlantParams:
     noise_period: float = 0.02
 
     def __post_init__(self) -> None:
-        _check_nonnegative("plant", "lag_tau", self.lag_tau, "[s]")
-        _check_positive("plant", "noise_period", self.noise_period, "[s]")
+        checks.non_negative("plant.lag_tau", self.lag_tau, "s")
+        checks.positive("plant.noise_period", self.noise_period, "s")

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from hil import checks
 from hil.errors import ScenarioError
 from hil.world.angles import wrap_angle
 
@@ -65,15 +66,12 @@ class PoseSensor:
         outlier_probability: float = 0.0,
         outlier_sigma_xy: float = 0.0,
     ) -> None:
-        _check("rate_hz", rate_hz, "[Hz]", positive=True)
-        _check("sigma_xy", sigma_xy, "[m]")
-        _check("sigma_theta", sigma_theta, "[rad]")
-        _check("latency", latency, "[s]")
-        _check("outlier_sigma_xy", outlier_sigma_xy, "[m]")
-        if not (math.isfinite(outlier_probability) and 0.0 <= outlier_probability <= 1.0):
-            raise ScenarioError(
-                f"sensor.outlier_probability must be in [0, 1], got {outlier_probability!r}"
-            )
+        checks.positive("sensor.rate_hz", rate_hz, "Hz")
+        checks.non_negative("sensor.sigma_xy", sigma_xy, "m")
+        checks.non_negative("sensor.sigma_theta", sigma_theta, "rad")
+        checks.non_negative("sensor.latency", latency, "s")
+        checks.non_negative("sensor.outlier_sigma_xy", outlier_sigma_xy, "m")
+        checks.probability("sensor.outlier_probability", outlier_probability)
         windows = tuple((float(a), float(b)) for a, b in dropouts)
         for start, end in windows:
             if not (math.isfinite(start) and math.isfinite(end) and start < end):
@@ -150,10 +148,3 @@ class PoseSensor:
         while pending and pending[0][0] + self.latency <= t + _TIME_SLACK:
             out.append(pending.popleft())
         return out
-
-
-def _check(name: str, value: float, unit: str, positive: bool = False) -> None:
-    ok = math.isfinite(value) and (value > 0.0 if positive else value >= 0.0)
-    if not ok:
-        bound = "> 0" if positive else ">= 0"
-        raise ScenarioError(f"sensor.{name} must be a finite number {bound} {unit}, got {value!r}")
