@@ -24,8 +24,15 @@ from hil.errors import ScenarioError
 T = TypeVar("T")
 
 
-def load_typed(cls: type[T], data: Mapping[str, Any], where: str = "", source: str = "") -> T:
+def load_typed(
+    cls: type[T], data: Mapping[str, Any], where: str = "", source: str = "", base: T | None = None
+) -> T:
     """Build dataclass ``cls`` from ``data``, strictly.
+
+    A key missing from ``data`` takes its value from ``base`` when given, else the field's
+    default. A nested table given in part keeps the other keys of the field's default (so
+    ``--set firmware.gains.kp=1`` keeps the default ``ki``); a nested dataclass without a
+    default needs all its required keys.
 
     Parameters
     ----------
@@ -33,6 +40,8 @@ def load_typed(cls: type[T], data: Mapping[str, Any], where: str = "", source: s
     data : mapping of field name to value (as parsed from TOML)
     where : dotted key prefix for error messages (e.g. ``"controller"``)
     source : file or scenario name for error messages
+    base : cls instance or None
+        Where missing keys come from, instead of the field defaults.
 
     Raises
     ------
@@ -53,13 +62,29 @@ def load_typed(cls: type[T], data: Mapping[str, Any], where: str = "", source: s
     for name, f in known.items():
         key = _join(where, name)
         if name in data:
-            kwargs[name] = _convert(hints[name], data[name], key, source)
+            value, hint = data[name], _strip_optional(hints[name])
+            default = getattr(base, name) if base is not None else _field_default(f)
+            if isinstance(value, Mapping) and dataclasses.is_dataclass(default):
+                kwargs[name] = load_typed(hint, value, key, source, base=default)
+            else:
+                kwargs[name] = _convert(hints[name], value, key, source)
+        elif base is not None:
+            kwargs[name] = getattr(base, name)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ScenarioError(_msg(source, f"missing key {key!r}"))
     try:
         return cls(**kwargs)
     except ScenarioError as exc:
         raise ScenarioError(_msg(source, str(exc))) from None
+
+
+def _field_default(f: dataclasses.Field) -> Any:
+    """The default value of field ``f`` (its factory called), or None without one."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str], cls: type | None = None) -> None:

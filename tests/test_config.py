@@ -56,6 +56,25 @@ def test_wrong_types_are_named(data, message):
         load_typed(Outer, data)
 
 
+@dataclass(frozen=True)
+class Required:
+    kp: float
+    ki: float
+
+
+@dataclass(frozen=True)
+class WithDefaults:
+    gains: Required = field(default_factory=lambda: Required(kp=0.7, ki=20.0))
+    extra: Required | None = None
+
+
+def test_a_partial_table_keeps_the_rest_of_the_fields_default():
+    cfg = load_typed(WithDefaults, {"gains": {"kp": 1.5}})
+    assert cfg.gains == Required(kp=1.5, ki=20.0)
+    with pytest.raises(ScenarioError, match=r"missing key 'extra\.ki'"):
+        load_typed(WithDefaults, {"extra": {"kp": 1.5}})
+
+
 def test_numbers_accept_integers_and_tuples_accept_lists():
     cfg = load_typed(Outer, {"inner": {"rate_hz": 20, "pose": [1, 2, 3.5], "limit": 2}})
     assert cfg.inner.rate_hz == 20.0 and isinstance(cfg.inner.rate_hz, float)
