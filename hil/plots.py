@@ -13,21 +13,26 @@ def read_trace(path: Path) -> dict[str, np.ndarray]:
     """``trace.csv`` as a dict of float columns."""
     with open(path, encoding="utf-8") as f:
         names = f.readline().strip().split(",")
+        start = f.tell()
+        if not f.readline():
+            return {name: np.empty(0) for name in names}
+        f.seek(start)
         rows = np.loadtxt(f, delimiter=",", ndmin=2)
-    if rows.size == 0:
-        return {name: np.empty(0) for name in names}
     return {name: rows[:, i] for i, name in enumerate(names)}
 
 
 def plot_run(run_dir: Path, voltage_max: float | None = None) -> list[Path]:
-    """Write path.png, errors.png, inputs.png and wheels.png next to the run's trace.csv."""
+    """Write path.png, errors.png, inputs.png and wheels.png next to the run's trace.csv; none
+    when the trace has no rows (the tracker never received a pose). Returns the files written."""
+    trace = read_trace(run_dir / "trace.csv")
+    t = trace["t"]
+    if t.size == 0:
+        return []
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    trace = read_trace(run_dir / "trace.csv")
-    t = trace["t"]
     written = []
 
     fig, ax = plt.subplots(figsize=(6, 6))

@@ -54,6 +54,19 @@ def test_run_prints_one_summary_line(tmp_path):
     assert summary["seed"] == 3 and summary["duration"] == 2.0
 
 
+def test_a_run_that_never_sees_a_pose_warns_and_writes_no_plots(tmp_path):
+    # every frame dropped: the tracker never starts, so there is nothing to track or plot
+    result = hil("run", "paper-fig4", "--duration", "1", "--set", "faults.drop=1.0",
+                 "--out", str(tmp_path))  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "never received a pose measurement" in lines[0]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["tracking"] == {} and summary["estimator"] == {}
+    assert (tmp_path / "frames.blf").stat().st_size > 0
+    assert not list(tmp_path.glob("*.png"))
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -64,8 +64,15 @@ def run(args: argparse.Namespace) -> int:
     with bar:
         clock = WallClock() if args.realtime else SimClock()
         summary = run_lockstep(scenario, out, on_progress=bar.update, clock=clock)
-    if not args.quiet:
-        tracking = summary["tracking"]
+    tracking = summary["tracking"]
+    if not tracking:
+        print(
+            f"hil run: warning: the tracker never received a pose measurement in "
+            f"{scenario.run.duration:g} s, so nothing was tracked: no trace rows, no tracking "
+            f"metrics, no plots; outputs in {out}",
+            file=sys.stderr,
+        )
+    elif not args.quiet:
         print(
             f"{scenario.name}: {scenario.run.duration:g} s in {summary['wall_time']:.2f} s "
             f"({summary['realtime_factor']:.0f}x real time); RMS position error "
