@@ -16,6 +16,7 @@ import importlib
 import os
 import pkgutil
 import sys
+from pathlib import Path
 
 from hil.errors import HilError
 
@@ -37,6 +38,27 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def output_path(text: str) -> Path:
+    """An argparse type: a non-empty file or directory path to write."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    return Path(text)
+
+
+def figure_path(text: str) -> Path:
+    """An argparse type: a path to write a figure to, its suffix a format matplotlib writes."""
+    path = output_path(text)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a figure file: expected a suffix among "
+            f"{', '.join('.' + f for f in sorted(formats))}"
+        )
+    return path
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,6 +8,10 @@ from dataclasses import dataclass, field
 from hil.errors import PlanningError
 from planner.limits import Limits
 
+#: Most trajectory samples a problem may ask for: planning keeps a few hundred bytes per sample
+#: per candidate, so 10^6 samples take a few hundred MB (and 10^8 would exhaust the machine).
+MAX_SAMPLES = 1_000_000
+
 
 def _finite(what: str, **values: float) -> None:
     for name, value in values.items():
@@ -81,7 +85,7 @@ class Problem:
         Clearance kept from obstacles and the workspace border (half the harness robot's
         0.3 m width by default).
     samples : int
-        Samples of the planned trajectory, equally spaced in arc length (>= 3).
+        Samples of the planned trajectory, equally spaced in arc length (3..MAX_SAMPLES).
     reverse : bool
         Drive the path backwards (eq. 3 with k = 1): headings are the robot's, the path leaves
         the start and enters the goal opposite to them.
@@ -110,8 +114,8 @@ class Problem:
             raise PlanningError(
                 f"robot_radius must be a finite number >= 0 m, got {self.robot_radius}"
             )
-        if self.samples < 3:
-            raise PlanningError(f"samples must be >= 3, got {self.samples}")
+        if not 3 <= self.samples <= MAX_SAMPLES:
+            raise PlanningError(f"samples must be in 3..{MAX_SAMPLES}, got {self.samples}")
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
 
 

@@ -76,6 +76,7 @@ def test_a_run_that_never_sees_a_pose_warns_and_writes_no_plots(tmp_path):
         (["run", "--set", "plant.type=mujoco"], "plant.type must be one of"),
         (["run", "--set", "reference.plan.start_speed=9"], "start speed"),
         (["run", "--bogus"], "unrecognized arguments: --bogus"),
+        (["run", "--out", ""], "argument --out: expected a path, got an empty string"),
     ],
 )
 def test_user_mistakes_are_one_line_errors_with_exit_code_2(tmp_path, args, message):

@@ -120,6 +120,9 @@ def test_plot_writes_a_png(capsys, tmp_path):
         (["--knots", "two"], "argument --knots: expected an integer >= 0"),
         (["--samples", "2"], "argument --samples: must be an integer >= 3, got 2"),
         (["--workspace", "1,1,0,0"], "argument --workspace: expected XMIN < XMAX"),
+        (["--plot", "plan.txt"], r"argument --plot: 'plan.txt' is not a figure file: .*\.png"),
+        (["--json", ""], "argument --json: expected a path, got an empty string"),
+        (["--samples", "100000000"], r"samples must be in 3\.\.1000000, got 100000000"),
         (["--bogus"], "unrecognized arguments: --bogus"),
     ],
 )

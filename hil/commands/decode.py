@@ -14,6 +14,8 @@ import os
 import sys
 from pathlib import Path
 
+from hil.cli import output_path
+
 LOG_HELP = "a frame log, in any format python-can reads by suffix (.blf, .asc, .log, .csv, ...)"
 
 
@@ -25,7 +27,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     add_signals_option(p, required=False)
-    p.add_argument("--csv", type=Path, metavar="OUT", help="write a CSV file instead of printing")
+    p.add_argument(
+        "--csv", type=output_path, metavar="OUT", help="write a CSV file instead of printing"
+    )
     p.set_defaults(run=run)
 
 

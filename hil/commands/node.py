@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from hil.cli import output_path
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -36,8 +38,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--channel", help="interface channel (default: the scenario's bus.channel)")
     p.add_argument("--bitrate", type=int, help="bitrate [bit/s] (default: the scenario's)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
-    p.add_argument("--log", type=Path, metavar="FILE", help="frame log (.blf, .asc, .log, .csv)")
-    p.add_argument("--out", type=Path, metavar="DIR", help="directory of trace and summary")
+    p.add_argument(
+        "--log", type=output_path, metavar="FILE", help="frame log (.blf, .asc, .log, .csv)"
+    )
+    p.add_argument("--out", type=output_path, metavar="DIR", help="directory of trace and summary")
     p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario key (repeatable)",

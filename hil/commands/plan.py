@@ -11,6 +11,8 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from hil.cli import figure_path, output_path
+
 if TYPE_CHECKING:
     from planner import Problem
 
@@ -126,8 +128,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="rectangle to stay inside [m], none for no bound (-0.5,-0.5,3.5,2)",
     )  # fmt: skip
     p.add_argument("--reverse", action="store_true", help="drive the path backwards (eq. 3, k = 1)")
-    p.add_argument("--json", metavar="PATH", help="write the plan and its samples as JSON")
-    p.add_argument("--plot", metavar="PATH.png", help="draw path, speed profile and ellipse use")
+    p.add_argument(
+        "--json", type=output_path, metavar="PATH", help="write the plan and its samples as JSON"
+    )
+    p.add_argument(
+        "--plot",
+        type=figure_path,
+        metavar="PATH.png",
+        help="draw path, speed profile and ellipse use",
+    )
     p.set_defaults(run=run)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hil.cli import figure_path
 from hil.commands.decode import LOG_HELP, add_signals_option, signal_patterns
 
 
@@ -21,7 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     add_signals_option(p, required=True)
-    p.add_argument("--out", type=Path, metavar="PNG", help="output image (default: LOG.png)")
+    p.add_argument("--out", type=figure_path, metavar="PNG", help="output image (default: LOG.png)")
     p.set_defaults(run=run)
 
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from pathlib import Path
+
+from hil.cli import output_path
 
 
 def _seconds(text: str) -> float:
@@ -46,7 +47,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="record a live bus into a frame log (.blf, .asc, .log, .csv)",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("out", type=Path, metavar="OUT", help="the log file; its suffix is the format")
+    p.add_argument(
+        "out", type=output_path, metavar="OUT", help="the log file; its suffix is the format"
+    )
     p.add_argument("--interface", required=True, metavar="I", help="python-can interface")
     p.add_argument("--channel", metavar="C", help="the interface's channel (can0, ...)")
     p.add_argument("--bitrate", type=int, metavar="B", help="bit rate [bit/s] to open it with")

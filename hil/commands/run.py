@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from hil.cli import output_path
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -25,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "scenario", nargs="?", default="default", metavar="NAME|FILE.toml",
         help="a built-in scenario (hil scenario list) or a TOML file (default: default)",
     )  # fmt: skip
-    p.add_argument("--out", type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--out", type=output_path, metavar="DIR", help="output directory")
     p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario key with a TOML value (repeatable), e.g. run.duration=20",

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from hil.cli import output_path
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -49,7 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
                             "(needs hil[cluster])")  # fmt: skip
-    p.add_argument("--out", type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--out", type=output_path, metavar="DIR", help="output directory")
     p.add_argument(
         "--keep", choices=("failed", "all", "none"), default="failed",
         help="which runs keep their directory (frames, trace) under DIR/runs (default: failed)",
