@@ -281,6 +281,26 @@ class Scenario:
     log: LogSection = field(default_factory=LogSection)
     faults: FaultsSection = field(default_factory=FaultsSection)
 
+    def __post_init__(self) -> None:
+        # the name names the run directory, runs/<name>-<time>/: no path in it
+        name = self.name
+        if (
+            not name
+            or name.startswith(".")
+            or not name.isprintable()
+            or any(c in name for c in "/\\")
+        ):
+            raise ScenarioError(
+                f"name must be a file name (no '/' or '\\', not starting with '.'): it names "
+                f"the run directory, got {name!r}"
+            )
+        if self.plant.type == "pybullet" and self.plant.rate_hz < self.firmware.rate_hz:
+            raise ScenarioError(
+                f"plant.rate_hz = {self.plant.rate_hz:g} Hz is below firmware.rate_hz = "
+                f"{self.firmware.rate_hz:g} Hz: the PyBullet plant must step at least once per "
+                "motor-controller period, or the encoders read no motion and the PIDs wind up"
+            )
+
     def to_toml(self) -> str:
         """Every key, as TOML that :func:`load_scenario` reads back to an equal scenario."""
         header = f"scenario {self.name!r}" + (f": {self.description}" if self.description else "")

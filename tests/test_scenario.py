@@ -49,6 +49,13 @@ def test_overrides_apply_in_order():
         ("default", ["run.duration=-1"], r"run.duration must be > 0 s, got -1"),
         ("default", ["plant.type=mujoco"], r"plant.type must be one of 'pybullet', 'ideal'"),
         ("nope/missing.toml", [], r"nope/missing.toml: scenario file not found"),
+        ("default", ["name=../../elsewhere"], r"name must be a file name .* got '\.\./\.\./"),
+        ("default", ["name=.hidden"], r"name must be a file name"),
+        (
+            "default",
+            ["plant.rate_hz=400"],
+            r"plant.rate_hz = 400 Hz is below firmware.rate_hz = 1000 Hz",
+        ),
     ],
 )
 def test_bad_scenarios_are_one_line_errors(spec, overrides, message):
