@@ -23,11 +23,11 @@ from typing import Any, Literal
 from firmware_model.motor_controller import MotorControllerConfig
 from hil import checks
 from hil.config import apply_overrides, dump_toml, load_typed
-from hil.errors import ScenarioError
+from hil.errors import PlanningError, ScenarioError
 from hil.faults import FaultsSection
 from hil.world.params import DcMotorParams, RobotParams
 from planner.problem import default_problem
-from tracker.factory import CONTROLLER_KINDS, estimator_parameters
+from tracker.factory import CONTROLLER_KINDS, estimator_parameters, make_controller, make_estimator
 from tracker.gains import ConstantPoleGains, LyapunovGains, ScheduledGains, gain_parameters
 from tracker.kalman import KalmanPoseEstimator
 from tracker.kanayama import KanayamaController
@@ -300,6 +300,26 @@ class Scenario:
                 f"{self.firmware.rate_hz:g} Hz: the PyBullet plant must step at least once per "
                 "motor-controller period, or the encoders read no motion and the PIDs wind up"
             )
+        self._check_components()
+
+    def _check_components(self) -> None:
+        """Build the controller, the estimator and the planning problem as the run will, so a
+        bad value fails when the scenario loads, named with its section."""
+        from hil.reference import planning_problem  # it imports this module
+
+        geometry = {"track_width": self.robot.track_width, "wheel_radius": self.robot.wheel_radius}
+        try:
+            make_controller(self.controller.kind, **self.controller.parameters())
+        except ScenarioError as exc:
+            raise ScenarioError(f"controller.{exc}") from None
+        try:
+            make_estimator(self.estimator.kind, **geometry, **self.estimator.parameters())
+        except ScenarioError as exc:
+            raise ScenarioError(f"estimator.{exc}") from None
+        try:
+            planning_problem(self)
+        except PlanningError as exc:
+            raise ScenarioError(f"reference.plan: {exc}") from None
 
     def to_toml(self) -> str:
         """Every key, as TOML that :func:`load_scenario` reads back to an equal scenario."""

@@ -126,7 +126,7 @@ def test_a_start_speed_the_path_cannot_take_names_the_start():
         ({"start": Waypoint(0.0, 0.0, 0.0, None)}, "start speed must be given"),
         ({"max_knots": -1}, "max_knots must be in 0..8"),
         ({"robot_radius": -0.1}, "robot_radius must be a finite number >= 0 m"),
-        ({"samples": 2}, "samples must be >= 3"),
+        ({"samples": 2}, r"samples must be in 3\.\.1000000"),
     ],
 )
 def test_malformed_problems_are_refused(kwargs, match):

@@ -51,6 +51,9 @@ def test_overrides_apply_in_order():
         ("nope/missing.toml", [], r"nope/missing.toml: scenario file not found"),
         ("default", ["name=../../elsewhere"], r"name must be a file name .* got '\.\./\.\./"),
         ("default", ["name=.hidden"], r"name must be a file name"),
+        ("default", ["controller.zeta=0"], r"^default: controller.zeta must be in \(0, 1\)"),
+        ("default", ["estimator.sigma_xy=0"], r"^default: estimator.sigma_xy must be > 0 m"),
+        ("default", ["reference.plan.samples=2"], r"^default: reference.plan: samples must be in"),
         (
             "default",
             ["plant.rate_hz=400"],

@@ -95,32 +95,35 @@ def test_a_sweep_run_is_the_run_its_rerun_command_makes(tmp_path):
 
 
 def test_failed_runs_are_rows_and_keep_their_directory(tmp_path):
-    # omega_n = -1 loads but cannot build the controller: those runs fail inside the worker
+    # a start speed of 3 m/s loads but cannot be planned: those runs fail inside the worker
     out = tmp_path / "sweep"
     argv = ["sweep", "paper-fig4", "--duration", "2", "--runs", "2", "--workers", "2",
-            "--vary", "controller.omega_n=2.0,-1.0", "--out", str(out), "--quiet"]  # fmt: skip
+            "--set", "reference.kind=plan", "--vary", "reference.plan.start_speed=0.0,3.0",
+            "--out", str(out), "--quiet"]  # fmt: skip
     assert main(argv) == 1  # some runs failed
     rows = read_sweep(out / "sweep.csv")
     assert [r["run"] for r in rows] == ["0", "1", "2", "3"]
     for r in rows:
-        failed = r["controller.omega_n"] == "-1.0"
+        failed = r["reference.plan.start_speed"] == "3.0"
         assert bool(r["error"]) == failed
         assert all(r[m] == "" for m in METRICS) == failed
-    assert "omega_n" in rows[2]["error"] and "\n" not in rows[2]["error"]
+    assert "start speed" in rows[2]["error"] and "\n" not in rows[2]["error"]
     report = json.loads((out / "sweep.json").read_text())
     assert (report["total"], report["finished"], report["succeeded"]) == (4, 4, 2)
     assert [f["run"] for f in report["failed"]] == [2, 3]
     assert report["failed"][0]["error"] == rows[2]["error"]
-    assert report["failed"][0]["rerun"].endswith("--set controller.omega_n=-1.0 --set run.seed=0")
+    assert report["failed"][0]["rerun"].endswith(
+        "--set reference.plan.start_speed=3.0 --set run.seed=0"
+    )
     # keep=failed: only the failed runs have a directory, with the traceback and scenario
     assert sorted(p.name for p in (out / "runs").iterdir()) == ["0002", "0003"]
     for name in ("0002", "0003"):
-        assert "omega_n" in (out / "runs" / name / "error.txt").read_text()
+        assert "start speed" in (out / "runs" / name / "error.txt").read_text()
         assert (out / "runs" / name / "scenario.toml").is_file()
     # plots: the histogram and one figure per varied key
     assert sorted(p.name for p in out.glob("*.png")) == [
         "hist_rms_error.png",
-        "vs_controller.omega_n.png",
+        "vs_reference.plan.start_speed.png",
     ]
 
 
