@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from hil.errors import ScenarioError
 from hil.scenario import PlanSection, Scenario
 from planner import references
@@ -62,12 +64,20 @@ def plan_reference(scenario: Scenario) -> PlanResult:
 
 
 def csv_reference(scenario: Scenario, path: Path) -> Trajectory:
-    """The reference in a CSV file: time-stamped ``t,x,y`` rows are taken as they are; ``x,y``
-    waypoints are planned through with the ``[reference.plan]`` limits and speeds."""
+    """The reference in a CSV file: time-stamped ``t,x,y`` rows are taken as they are (their
+    speed within ``reference.plan.v_max``); ``x,y`` waypoints are planned through with the
+    ``[reference.plan]`` limits and speeds."""
     p = scenario.reference.plan
     reverse = scenario.reference.reverse
     if _column_count(path) == 3:
-        return load_timed_csv(path, reverse=reverse)
+        trajectory = load_timed_csv(path, reverse=reverse)
+        fastest = int(np.argmax(np.abs(trajectory.v)))
+        if abs(trajectory.v[fastest]) > p.v_max:
+            raise ScenarioError(
+                f"{path}: the timed reference reaches {abs(trajectory.v[fastest]):.4g} m/s at "
+                f"t = {trajectory.t[fastest]:.6g} s, above reference.plan.v_max = {p.v_max:g} m/s"
+            )
+        return trajectory
     points = load_waypoints_csv(path)
     end_speed = None if p.free_end else p.goal_speed
     limits = _limits(p, scenario.robot.track_width)
@@ -84,7 +94,7 @@ def _limits(p: PlanSection, track_width: float) -> Limits:
 def _column_count(path: Path) -> int:
     """Fields on the first line that is not blank or a comment (2: waypoints, 3: timed)."""
     try:
-        with open(path, encoding="utf-8") as f:
+        with open(path, encoding="utf-8-sig") as f:
             for line in f:
                 if line.strip() and not line.lstrip().startswith("#"):
                     return len(line.split(","))

@@ -25,7 +25,7 @@ def _read_columns(path: str | Path, columns: tuple[str, ...]) -> tuple[np.ndarra
     """The file's rows (n, len(columns)) and their line numbers; errors name file and line."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ReferenceFileError(f"{path}: cannot read the file ({exc.strerror or exc})") from exc
     except UnicodeDecodeError as exc:

@@ -163,7 +163,8 @@ def from_timed_points(
         Strictly increasing times, n >= 2.
     x, y : ndarray (n,) [m]
         Positions at those times; the splines (not-a-knot ends) give the velocities and
-        accelerations at the same times, so the reference must not stop (eq. 3).
+        accelerations at the same times, so the reference must not stop (eq. 3), nor turn
+        back between two points (PlanningError).
     reverse : bool
         Drive backwards (k = 1 in eq. 3).
     """
@@ -179,8 +180,21 @@ def from_timed_points(
             f"times must increase strictly [s]: t[{i + 1}] = {t[i + 1]:.6g} "
             f"after t[{i}] = {t[i]:.6g}"
         )
-    xy = CubicSpline(t, np.column_stack((x, y)), axis=0)
+    points = np.column_stack((x, y)).astype(float)
+    xy = CubicSpline(t, points, axis=0)
     d1, d2 = xy(t, 1), xy(t, 2)
+    # the velocity at each point must lead along both chords it joins: a spline that turns
+    # back (sparse points, or points that nearly stop) would reverse the reference's heading
+    chords = np.diff(points, axis=0)
+    ahead = np.minimum(np.sum(d1[:-1] * chords, axis=1), np.sum(d1[1:] * chords, axis=1))
+    back = np.nonzero(ahead < 0.0)[0]
+    if back.size:
+        i = int(back[0])
+        raise PlanningError(
+            f"the spline through the timed points turns back between t = {t[i]:.6g} s and "
+            f"{t[i + 1]:.6g} s (its velocity there points against the chord): sample the "
+            "reference more densely, or give x,y waypoints to be planned"
+        )
     return from_derivatives(
         t, np.asarray(x, float), np.asarray(y, float), d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1],
         reverse=reverse,

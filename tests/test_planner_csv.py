@@ -53,6 +53,11 @@ def test_timed_points_on_a_circle_give_its_speed_and_turn_rate(tmp_path):
         (load_timed_csv, "t,x,y\n0,0,0\n1,1,0\n1,2,0\n", r"ref\.csv:4: time 1 s does not increase"),
         (load_timed_csv, "0,0,0\n1,0,0\n2,0,0\n", r"ref\.csv: the reference stops"),
         (load_timed_csv, "x,y\n0,0\n1,1\n", r"ref\.csv:1: expected 3 numbers t,x,y"),
+        (
+            load_timed_csv,  # x stands still from t = 1 to 2 s: the spline overshoots and backs up
+            "t,x,y\n0,0,0\n1,0.3,0\n2,0.3,0.0001\n3,0.6,0\n4,0.6,0.0001\n",
+            r"ref\.csv: the spline through the timed points turns back between t = ",
+        ),
     ],
 )
 def test_malformed_files_name_the_file_the_line_and_what_was_expected(
@@ -71,3 +76,9 @@ def test_a_missing_or_binary_file_is_a_one_line_error(tmp_path):
     binary.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(ReferenceFileError, match="not a UTF-8 text file"):
         load_waypoints_csv(binary)
+
+
+def test_a_byte_order_mark_is_not_data(tmp_path):
+    path = tmp_path / "bom.csv"
+    path.write_text("x,y\n0,0\n1,1\n", encoding="utf-8-sig")  # as spreadsheets save it
+    assert np.array_equal(load_waypoints_csv(path), [[0.0, 0.0], [1.0, 1.0]])

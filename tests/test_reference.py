@@ -66,3 +66,12 @@ def test_csv_errors_name_the_file(tmp_path):
     bad.write_text("x,y\n0,0\n1,oops\n")
     with pytest.raises(ScenarioError, match=r"bad\.csv:3"):
         _ref("reference.kind=csv", f"reference.path='{bad}'")
+
+
+def test_a_timed_reference_faster_than_the_speed_limit_is_refused(tmp_path):
+    timed = tmp_path / "fast.csv"
+    timed.write_text("t,x,y\n0,0,0\n0.1,1,0\n0.2,2,0\n")  # 10 m/s
+    with pytest.raises(ScenarioError, match=r"fast\.csv: the timed reference reaches 10 m/s .*"
+                       r"above reference\.plan\.v_max = 1 m/s"):  # fmt: skip
+        _ref("reference.kind=csv", f"reference.path='{timed}'")
+    assert _ref("reference.kind=csv", f"reference.path='{timed}'", "reference.plan.v_max=10.5")
