@@ -341,21 +341,35 @@ def load_scenario(spec: str = "default", overrides: list[str] | tuple[str, ...] 
     ScenarioError
         Unknown name, unreadable or malformed file, unknown key, bad value: one line naming it.
     """
-    text, source = _scenario_text(spec)
+    text, source, directory = _scenario_text(spec)
     try:
         data: dict[str, Any] = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    if directory is not None:
+        _resolve_file_paths(data, directory)
     data.setdefault("name", Path(source).stem if source.endswith(".toml") else spec)
     apply_overrides(data, list(overrides), cls=Scenario)
     return load_typed(Scenario, data, source=source)
 
 
-def _scenario_text(spec: str) -> tuple[str, str]:
+def _resolve_file_paths(data: dict[str, Any], directory: Path) -> None:
+    """Resolve a relative ``reference.path`` written in a scenario file against the file's
+    ``directory``, to an absolute path (so ``hil scenario show`` of it can be saved anywhere);
+    paths given with ``--set`` stay relative to the working directory."""
+    reference = data.get("reference")
+    path = reference.get("path") if isinstance(reference, dict) else None
+    if isinstance(path, str) and path and not Path(path).is_absolute():
+        reference["path"] = str((directory / path).resolve())
+
+
+def _scenario_text(spec: str) -> tuple[str, str, Path | None]:
+    """The scenario's TOML text, its name in messages, and the directory of its file (None
+    for a built-in)."""
     if spec.endswith(".toml") or "/" in spec or Path(spec).is_file():
         path = Path(spec)
         try:
-            return path.read_text(encoding="utf-8"), str(path)
+            return path.read_text(encoding="utf-8"), str(path), path.parent
         except FileNotFoundError:
             raise ScenarioError(f"{path}: scenario file not found") from None
         except (OSError, UnicodeDecodeError) as exc:
@@ -368,4 +382,4 @@ def _scenario_text(spec: str) -> tuple[str, str]:
             "or a FILE.toml"
         )
     text = resources.files("hil.scenarios").joinpath(f"{spec}.toml").read_text(encoding="utf-8")
-    return text, spec
+    return text, spec, None

@@ -75,3 +75,13 @@ def test_bad_file_names_the_file_and_key(tmp_path):
     path.write_text("[sensor\n")
     with pytest.raises(ScenarioError, match=r"bad.toml: not valid TOML"):
         load_scenario(str(path))
+
+
+def test_a_reference_path_in_a_file_is_relative_to_the_file(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "s.toml").write_text('[reference]\nkind = "csv"\npath = "wp.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    from_file = load_scenario("sub/s.toml")
+    assert from_file.reference.path == str(tmp_path / "sub" / "wp.csv")
+    # a --set path is the user's, relative to where they run
+    assert load_scenario("sub/s.toml", ["reference.path=wp.csv"]).reference.path == "wp.csv"
