@@ -324,6 +324,7 @@ def run_node(
         wall_time = time.perf_counter() - wall_start
         elapsed = clock.now() if interrupted else duration
         summary = _summary(scenario, node, elapsed, wall_time, scheduler)
+        summary["interrupted"] = interrupted
     if (out_dir / "trace.csv").exists() and node.plant is not None:
         summary["tracking"], summary["estimator"] = _trace_metrics(scenario, out_dir)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

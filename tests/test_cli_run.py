@@ -1,9 +1,13 @@
 """``hil run`` and ``hil scenario`` through the real CLI."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
+import can
 import pytest
 
 OUTPUTS = ("frames.blf", "trace.csv", "summary.json", "path.png", "errors.png", "inputs.png",
@@ -65,6 +69,32 @@ def test_a_run_that_never_sees_a_pose_warns_and_writes_no_plots(tmp_path):
     assert summary["tracking"] == {} and summary["estimator"] == {}
     assert (tmp_path / "frames.blf").stat().st_size > 0
     assert not list(tmp_path.glob("*.png"))
+
+
+def test_ctrl_c_exits_130_with_the_log_closed_and_the_summary_written(tmp_path):
+    argv = [sys.executable, "-m", "hil", "run", "paper-fig4", "--duration", "600", "--quiet",
+            "--set", "log.format=asc", "--out", str(tmp_path)]  # fmt: skip
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        log = tmp_path / "frames.asc"
+        deadline = time.monotonic() + 60.0
+        while not (log.is_file() and log.stat().st_size > 100_000):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130 and err == "hil run: interrupted\n"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True and 0.0 < summary["duration"] < 600.0
+    # the log ends with its footer and every frame reads back, up to the time reached
+    assert log.read_text().rstrip().endswith("End TriggerBlock")
+    frames = list(can.LogReader(str(log)))
+    assert sum(summary["bus"]["frames"].values()) == len(frames)
+    assert frames[-1].timestamp - frames[0].timestamp <= summary["duration"]
 
 
 @pytest.mark.parametrize(
