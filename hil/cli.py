@@ -15,6 +15,7 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
 from pathlib import Path
 
@@ -88,11 +89,18 @@ def use_single_threaded_blas() -> None:
         os.environ.setdefault(name, value)
 
 
+def _stop(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one sub-command. SIGTERM stops it as Ctrl-C does (KeyboardInterrupt): every command
+    then closes its logs and writes what it has before it exits."""
     use_single_threaded_blas()
     parser = build_parser()
     args = parser.parse_args(argv)
     prog = f"hil {args.command}"
+    previous = signal.signal(signal.SIGTERM, _stop)
     try:
         return int(args.run(args) or 0)
     except HilError as exc:
@@ -105,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

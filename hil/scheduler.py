@@ -15,7 +15,10 @@ for the next deadline.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,8 +94,20 @@ class Scheduler:
 
         Each task gets ``now = clock.origin + t`` with ``t`` the clock's time since the start.
         ``on_progress(t)`` is called about every ``progress_every`` seconds of clock time.
-        Exceptions (including KeyboardInterrupt) propagate; the caller cleans up.
+        Exceptions propagate; the caller cleans up. Ctrl-C and SIGTERM (in the main thread)
+        raise KeyboardInterrupt between two ticks, never inside one, so no task is left half
+        done (a frame counted but not logged, a log record half written).
         """
+        with _interrupts_between_ticks() as stop:
+            self._run(duration, on_progress, progress_every, stop)
+
+    def _run(
+        self,
+        duration: float,
+        on_progress: Callable[[float], None] | None,
+        progress_every: float,
+        stop: list[bool],
+    ) -> None:
         end_ns = round(duration * 1e9)
         tasks = self.tasks
         runs = [task.run for task in tasks]
@@ -110,6 +125,8 @@ class Scheduler:
             stop_ns = min(begin_ns + window_ns, end_ns)
             order, times = self._window(next_k, stop_ns)
             for i, t in zip(order, times, strict=True):
+                if stop[0]:
+                    raise KeyboardInterrupt
                 now = wait_until(t)
                 if record:
                     starts[i].append(now)
@@ -158,3 +175,29 @@ class Scheduler:
                 overruns=int(np.count_nonzero(lateness >= period)),
             )
         return out
+
+
+@contextmanager
+def _interrupts_between_ticks() -> Iterator[list[bool]]:
+    """While inside, a SIGINT or SIGTERM that a Python handler would turn into an exception
+    where it lands (Ctrl-C; SIGTERM under ``hil``) sets ``stop[0]`` instead, and the scheduler
+    raises KeyboardInterrupt at the next tick. Signals left to the system (ignored, or killing
+    the process) are not touched; nor is anything outside the main thread, which signals never
+    reach. The handlers are restored after."""
+    stop = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def request(signum: int, frame: object) -> None:
+        stop[0] = True
+
+    previous = {}
+    for number in (signal.SIGINT, signal.SIGTERM):
+        if callable(signal.getsignal(number)):
+            previous[number] = signal.signal(number, request)
+    try:
+        yield stop
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)

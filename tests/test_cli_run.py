@@ -71,7 +71,8 @@ def test_a_run_that_never_sees_a_pose_warns_and_writes_no_plots(tmp_path):
     assert not list(tmp_path.glob("*.png"))
 
 
-def test_ctrl_c_exits_130_with_the_log_closed_and_the_summary_written(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_exit_130_with_the_log_closed_and_the_summary_written(tmp_path, stop):
     argv = [sys.executable, "-m", "hil", "run", "paper-fig4", "--duration", "600", "--quiet",
             "--set", "log.format=asc", "--out", str(tmp_path)]  # fmt: skip
     proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -81,7 +82,7 @@ def test_ctrl_c_exits_130_with_the_log_closed_and_the_summary_written(tmp_path):
         while not (log.is_file() and log.stat().st_size > 100_000):
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.05)
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, stop)
         _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:

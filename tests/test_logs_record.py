@@ -101,7 +101,8 @@ def _wait_for(path, text, count, timeout=30.0):
 
 
 @pytest.mark.slow
-def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_path, stop):
     # a python-can-remote server shares a virtual bus between processes over a websocket
     log = tmp_path / "original.blf"
     original = []
@@ -138,7 +139,7 @@ def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_p
             assert replay.returncode == 0, replay.stderr
             assert replay.stdout.startswith("replayed 300 frames (1 loop) onto remote")
             time.sleep(0.5)  # the last frames on their way through the server
-            record.send_signal(signal.SIGINT)  # Ctrl-C ends a recording without a duration
+            record.send_signal(stop)  # Ctrl-C or SIGTERM ends a recording without a duration
             summary, _ = record.communicate(timeout=30)
             assert record.returncode == 0
         finally:

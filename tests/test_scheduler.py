@@ -1,5 +1,6 @@
 """The periodic scheduler: exact due times, total order, and wall-clock timing statistics."""
 
+import signal
 import time
 
 import pytest
@@ -63,6 +64,29 @@ def test_exceptions_propagate_after_partial_progress():
     with pytest.raises(KeyboardInterrupt):
         Scheduler(SimClock(), [PeriodicTask("x", 100.0, boom)]).run(1.0)
     assert seen[-1] == 0.05
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_inside_a_tick_stops_the_run_before_the_next_tick(stop):
+    done = []
+
+    def interrupted(signum, frame):
+        raise KeyboardInterrupt
+
+    def tick(now):
+        if now == 0.05:
+            signal.raise_signal(stop)  # lands mid-tick: the tick must still finish
+        done.append(now)
+
+    previous = signal.signal(signal.SIGTERM, interrupted)  # as hil.cli sets it
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            Scheduler(SimClock(), [PeriodicTask("x", 100.0, tick)]).run(1.0)
+        assert signal.getsignal(signal.SIGTERM) is interrupted  # restored
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert done[-1] == 0.05 and len(done) == 6
 
 
 def test_wall_clock_holds_the_period_and_reports_timing():

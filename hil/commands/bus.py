@@ -10,7 +10,6 @@ the channel to join. Runs until Ctrl-C or SIGTERM.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
 
@@ -48,16 +47,10 @@ def serve_bus(args: argparse.Namespace) -> int:
     print(f"ws://{host}:{port}/", flush=True)
     print(f"hil bus serve: join with --interface remote --channel ws://{host}:{port}/",
           file=sys.stderr, flush=True)  # fmt: skip
-    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         server.serve_forever(poll_interval=0.1)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli)
         pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
         server.server_close()
     return 0
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt

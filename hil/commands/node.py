@@ -14,7 +14,6 @@ Interfaces are python-can's, by name: ``--interface socketcan --channel can0`` (
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
@@ -64,7 +63,6 @@ def run(args: argparse.Namespace) -> int:
         bitrate = None  # the virtual interface has no bitrate
     open_bus(interface, channel, bitrate).shutdown()  # fail early, with a one-line error
     out = args.out or Path("runs") / f"node-{args.role}-{time.strftime('%Y%m%d-%H%M%S')}"
-    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         summary = run_node(
             scenario,
@@ -77,10 +75,8 @@ def run(args: argparse.Namespace) -> int:
             frames_path=args.log,
         )
         stopped = "finished"
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli)
         summary, stopped = None, "stopped"
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     if not args.quiet:
         if summary is None:
             import json
@@ -92,7 +88,3 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stdout,
         )
     return 0
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
