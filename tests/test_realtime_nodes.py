@@ -74,3 +74,25 @@ def test_three_processes_track_in_real_time_like_lockstep(tmp_path):
     print(f"RMS position error after settling: real time {realtime * 1e3:.2f} mm, "
           f"lockstep {reference * 1e3:.2f} mm")  # fmt: skip
     assert realtime <= 2.0 * reference
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["node", "sim", "--duration", "-1"], "run.duration must be > 0 s, got -1.0"),
+        (["node", "sim", "--duration", "nan"], "run.duration must be a number, got 'NaN'"),
+        (["node", "tracker", "--bitrate", "0"], "bus.bitrate must be > 0 bit/s, got 0"),
+        (["bus", "serve", "--port", "70000"], "expected a TCP port 0..65535, got '70000'"),
+    ],
+)
+def test_bad_node_and_server_options_are_one_line_errors(capsys, args, message):
+    from hil.cli import main
+
+    argv = [*args, "--interface", "virtual"] if args[0] == "node" else args
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err

@@ -14,6 +14,7 @@ Interfaces are python-can's, by name: ``--interface socketcan --channel can0`` (
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -36,7 +37,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--channel", help="interface channel (default: the scenario's bus.channel)")
     p.add_argument("--bitrate", type=int, help="bitrate [bit/s] (default: the scenario's)")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument(
+        "--duration", type=float, metavar="S",
+        help="stop after S seconds (default: the scenario's run.duration)",
+    )  # fmt: skip
     p.add_argument(
         "--log", type=output_path, metavar="FILE", help="frame log (.blf, .asc, .log, .csv)"
     )
@@ -55,10 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from hil.runner import run_node
     from hil.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    interface = args.interface or scenario.bus.interface
-    channel = args.channel or scenario.bus.channel
-    bitrate = args.bitrate or scenario.bus.bitrate
+    scenario = load_scenario(args.scenario, [*args.overrides, *_bus_overrides(args)])
+    interface, channel, bitrate = scenario.bus.interface, scenario.bus.channel, scenario.bus.bitrate
     if interface == "virtual":
         bitrate = None  # the virtual interface has no bitrate
     open_bus(interface, channel, bitrate).shutdown()  # fail early, with a one-line error
@@ -70,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
             out,
             lambda: open_bus(interface, channel, bitrate),
             clock=WallClock(),
-            duration=args.duration,
             channel_name=channel,
             frames_path=args.log,
         )
@@ -79,8 +80,6 @@ def run(args: argparse.Namespace) -> int:
         summary, stopped = None, "stopped"
     if not args.quiet:
         if summary is None:
-            import json
-
             summary = json.loads((out / "summary.json").read_text())
         print(
             f"hil node {args.role}: {stopped} after {summary['duration']:.1f} s on {interface} "
@@ -88,3 +87,11 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stdout,
         )
     return 0
+
+
+def _bus_overrides(args: argparse.Namespace) -> list[str]:
+    """The options that stand for scenario keys, as overrides (checked like any other)."""
+    keys = {"interface": "bus.interface", "channel": "bus.channel", "bitrate": "bus.bitrate",
+            "duration": "run.duration"}  # fmt: skip
+    return [f"{key}={json.dumps(getattr(args, option))}" for option, key in keys.items()
+            if getattr(args, option) is not None]  # fmt: skip
