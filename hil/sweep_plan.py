@@ -144,14 +144,17 @@ def make_plan(
 ) -> SweepPlan:
     """Parse ``vary`` and check the sweep before anything runs.
 
-    The scenario is loaded once with ``overrides`` (so a bad name, file or ``--set`` fails
-    here, on one line) to read the base seed; each varied key is checked against the scenario's
-    schema. Values themselves are checked by each run: an infeasible one is a failed run.
+    The scenario is loaded with ``overrides`` (so a bad name, file or ``--set`` fails here, on
+    one line) to read the base seed; each varied key is checked against the scenario's schema,
+    then every run's scenario is loaded (about 1.4 ms a run), so a value of the wrong type or out
+    of its range fails here too, naming the run. What only running shows (a reference that
+    cannot be planned) makes a failed run.
 
     Raises
     ------
     ScenarioError
-        Unknown scenario or key, malformed ``--vary``, a key varied twice or ``run.seed`` varied.
+        Unknown scenario or key, malformed ``--vary``, a key varied twice, ``run.seed`` varied,
+        or a run whose scenario does not load.
     SweepError
         ``runs < 1``.
     """
@@ -169,7 +172,14 @@ def make_plan(
         if axis.key in seen:
             raise ScenarioError(f"--vary {axis.key}: key varied twice; give one axis per key")
         seen.add(axis.key)
-    return SweepPlan(scenario, tuple(overrides), axes, runs, base.run.seed)
+    plan = SweepPlan(scenario, tuple(overrides), axes, runs, base.run.seed)
+    for spec in plan.run_specs():
+        try:
+            load_scenario(scenario, spec.overrides(plan.overrides))
+        except ScenarioError as exc:
+            given = ", ".join(f"{k}={v}" for k, v in spec.params.items())
+            raise ScenarioError(f"run {spec.run} ({given}): {exc}") from None
+    return plan
 
 
 def parse_vary(item: str) -> Axis:

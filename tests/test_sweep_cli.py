@@ -22,6 +22,14 @@ from hil.sweep import read_sweep
         (["paper-fig4", "--runs", "0"], "--runs must be >= 1 run per grid point, got 0"),
         (["paper-fig4", "--workers", "0"], "--workers must be >= 1 process, got 0"),
         (["paper-fig4", "--set", "run.duration=-1"], "run.duration must be > 0 s, got -1"),
+        (
+            ["paper-fig4", "--vary", "controller=1,2"],
+            "run 0 (controller=1): paper-fig4: controller must be a table, got 1",
+        ),
+        (
+            ["paper-fig4", "--vary", "controller.zeta=0.5,1.5"],
+            "run 1 (controller.zeta=1.5): paper-fig4: controller.zeta must be in (0, 1)",
+        ),
     ],
 )
 def test_user_errors_exit_2_with_one_line(argv, message, tmp_path, capsys):
