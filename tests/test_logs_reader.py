@@ -2,6 +2,7 @@
 frames before the damage, then a LogFormatError naming how many; unknown suffixes are refused."""
 
 import gzip
+import importlib.util
 
 import can
 import pytest
@@ -187,6 +188,14 @@ def test_gzip_compressed_logs_read_and_their_truncation_is_found(logs, suffix, t
     cut.write_bytes(packed[: len(packed) // 2])
     read, damage = read_frames(cut)
     assert damage is not None and _same(read, frames[: len(read)])
+
+
+def test_a_format_whose_reader_is_not_installed_says_what_it_needs(tmp_path, monkeypatch):
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(
+        LogFormatError, match=r"frames\.mf4: reading \.mf4 needs the package asammdf"
+    ):
+        check_format(tmp_path / "frames.mf4")
 
 
 @pytest.mark.parametrize("name", ["frames.foo", "frames", "frames.gz", "frames.blf.zip"])

@@ -38,7 +38,7 @@ def add_signals_option(p: argparse.ArgumentParser, required: bool) -> None:
     p.add_argument(
         "--signals", action="append", default=[], required=required, metavar="GLOB",
         help="Message.Signal names to keep, fnmatch globs, e.g. 'WheelFeedback.*' or '*.E?' "
-        "(repeatable or comma-separated; default: every signal)",
+        "(repeatable or comma-separated" + ("" if required else "; default: every signal") + ")",
     )  # fmt: skip
 
 

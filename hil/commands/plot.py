@@ -22,7 +22,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     add_signals_option(p, required=True)
-    p.add_argument("--out", type=figure_path, metavar="PNG", help="output image (default: LOG.png)")
+    p.add_argument(
+        "--out",
+        type=figure_path,
+        metavar="PNG",
+        help="output image (default: LOG with the suffix .png)",
+    )
     p.set_defaults(run=run)
 
 

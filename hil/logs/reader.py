@@ -22,6 +22,7 @@ and cannot be told apart from one.
 from __future__ import annotations
 
 import gzip
+import importlib.util
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -98,7 +99,8 @@ def check_format(path: str | Path) -> str:
     Raises
     ------
     LogFormatError
-        The suffix is not one of python-can's readers (:data:`READERS`).
+        The suffix is not one of python-can's readers (:data:`READERS`), or its reader needs a
+        package that is not installed (asammdf for ``.mf4``).
     """
     path = Path(path)
     suffix, _ = _suffixes(path)
@@ -108,6 +110,8 @@ def check_format(path: str | Path) -> str:
             f"{path}: unknown log format {suffix or '(no suffix)'!r}, expected one of {known} "
             f"(optionally gzip-compressed, e.g. .blf.gz)"
         )
+    if suffix == ".mf4" and importlib.util.find_spec("asammdf") is None:
+        raise LogFormatError(f"{path}: reading .mf4 needs the package asammdf (pip install it)")
     return suffix
 
 
