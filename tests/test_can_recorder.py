@@ -94,18 +94,26 @@ def test_round_trip_through_log_reader(tmp_path, suffix):
 
 
 @pytest.mark.parametrize("suffix", [".asc", ".blf"])
-def test_relative_formats_store_times_from_the_first_frame(tmp_path, suffix):
-    frames = _frames(start=3.5)
+def test_a_simulation_time_log_keeps_its_times_when_its_first_frame_is_late(tmp_path, suffix):
+    # BLF and ASC count from a start: t = 0 in simulation time, not the first frame (which a
+    # delay fault, say, holds back)
+    frames = _frames(start=0.0035)
     recorder = _record(tmp_path / f"late{suffix}", frames)
     back = list(can.LogReader(recorder.path))
     for sent, read in zip(frames, back, strict=True):
-        assert read.timestamp == pytest.approx(sent.timestamp - 3.5, abs=RESOLUTION[suffix])
+        assert read.timestamp == pytest.approx(sent.timestamp, abs=RESOLUTION[suffix])
 
 
-def test_asc_absolute_times_come_from_the_header_date(tmp_path):
-    frames = _frames(start=3.5)
-    recorder = _record(tmp_path / "late.asc", frames)
-    back = list(can.ASCReader(recorder.path, relative_timestamp=False))
+@pytest.mark.parametrize("start", [1765712345.0451234, 1765712345.5])
+def test_unix_time_logs_keep_absolute_times(tmp_path, start):
+    frames = _frames(start=start)
+    blf = _record(tmp_path / "rt.blf", frames)
+    for sent, read in zip(frames, can.LogReader(blf.path), strict=True):
+        assert read.timestamp == pytest.approx(sent.timestamp, abs=1e-6)
+    # ASC: the header's date, to 1 ms, plus the times from it (python-can alone wrote 45 ms as
+    # ".45" and read it back as 450 ms)
+    asc = _record(tmp_path / "rt.asc", frames)
+    back = list(can.ASCReader(asc.path, relative_timestamp=False))
     for sent, read in zip(frames, back, strict=True):
         assert read.timestamp == pytest.approx(sent.timestamp, abs=1e-3)
 

@@ -99,6 +99,18 @@ def test_replay_is_exact_under_frame_faults_that_strike_one_side(tmp_path, fault
         assert dict(result.compared) == _sent_by(frames, TARGETS[target][1])
 
 
+@pytest.mark.parametrize("suffix", [".blf", ".asc"])
+def test_replay_is_exact_when_a_delay_holds_back_every_frame(tmp_path, suffix):
+    # the log's first frame comes 3 ms or more after t = 0: the formats that count time from a start
+    # must count it from 0, not from that frame, or every input is fed 3 ms early
+    overrides = [*FIG4, "faults.delay_ms=3.0", f'log.format="{suffix[1:]}"']
+    scenario, frames = _record_run(tmp_path, "paper-fig4", overrides)
+    assert min(m.timestamp for m in frames) >= 0.003  # released by the 500 Hz fault pump
+    for target in TARGETS:
+        result = replay_into(frames, target, scenario)
+        assert result.identical, f"{target}: {result.first}"
+
+
 def _altered(frames, message, nth, byte, mask):
     """``frames`` with one byte of the ``nth`` frame of ``message`` xor-ed with ``mask``."""
     frame_id = CODEC.frame_id(message)

@@ -4,12 +4,16 @@ Formats (python-can's writers): ``.blf`` (the default when the path has no suffi
 ``.log`` (candump -L) and ``.csv``. Every frame read back by ``can.LogReader`` has the id,
 flags and payload that were recorded; timestamps come back
 
-- ``.blf``: relative to the first frame, truncated to whole milliseconds (BLF keeps absolute
-  start times only for dates after 1990, so a simulation-time log starting at t = 0 is exact
-  to 1 ns);
-- ``.asc``: relative to the first frame, to 1 us (``can.ASCReader(relative_timestamp=False)``
-  adds the header's date, to 1 ms);
+- ``.blf``: to 1 ns from the file's start time, which BLF keeps to 1 ms;
+- ``.asc``: to 1 us from the header's date, which ASC keeps to 1 ms
+  (``can.ASCReader(relative_timestamp=False)`` adds it);
 - ``.log``: absolute, to 1 us; ``.csv``: absolute, exact.
+
+BLF and ASC count time from a start: the first frame's time (truncated to 1 ms) in a log of
+Unix time, and t = 0 in a log of simulation time (any time before 1990, which BLF's header
+cannot date), so a simulation-time log keeps its times exactly even when its first frame comes
+late (held by a delay fault, say). The ASC date's milliseconds are written with three digits,
+as CANoe and ``can.ASCReader`` read them (python-can's writer drops the leading zeros).
 
 Identical frames give byte-identical files: each frame is written with the recorder's fixed
 logical channel name (the virtual interface puts its process-global channel name into every
@@ -23,6 +27,7 @@ DBC message name and feeds a :class:`~hil.can.busload.BusLoadMeter`.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from datetime import datetime
 from pathlib import Path
@@ -40,13 +45,24 @@ FORMATS = (".blf", ".asc", ".log", ".csv")
 """Log suffixes the recorder writes; the first is the default."""
 
 
+#: [s] 1990-01-01 UTC: BLF's header cannot date an earlier start; earlier times are taken as
+#: simulation time.
+UNIX_TIME_FROM = 631_152_000.0
+
+
+def log_start(first: float) -> float:
+    """Where BLF and ASC logs count time from, for a first frame at ``first`` [s]: 0 for
+    simulation time, else ``first`` truncated to 1 ms (the resolution of their start dates)."""
+    return 0.0 if first < UNIX_TIME_FROM else math.floor(first * 1000.0) / 1000.0
+
+
 class ReproducibleASCWriter(can.ASCWriter):
     """python-can's ASC writer, with the header's date taken from the first frame.
 
     ``can.ASCWriter`` writes ``date <now>`` when it opens the file. This writer discards that
-    header and writes the same three lines when the first event arrives, dated with its
-    timestamp (local time, as python-can's ``Begin Triggerblock`` line and ``ASCReader``
-    use), or with t = 0 when the log stays empty.
+    header and writes the same three lines when the first event arrives, dated with the log's
+    start (:func:`log_start` of its timestamp; local time, as python-can's ``Begin
+    Triggerblock`` line and ``ASCReader`` use), or with t = 0 when the log stays empty.
     """
 
     def __init__(self, file: Any, **kwargs: Any) -> None:
@@ -55,6 +71,9 @@ class ReproducibleASCWriter(can.ASCWriter):
         self.file.truncate()
         self._dated = False
 
+    def _format_header_datetime(self, dt: datetime) -> str:
+        return dt.strftime(self.FORMAT_DATE.format(f"{dt.microsecond // 1000:03d}"))
+
     def _write_date(self, timestamp: float) -> None:
         self._dated = True
         date = self._format_header_datetime(datetime.fromtimestamp(timestamp))
@@ -62,7 +81,14 @@ class ReproducibleASCWriter(can.ASCWriter):
 
     def log_event(self, message: str, timestamp: float | None = None) -> None:
         if not self._dated:
-            self._write_date(timestamp or 0.0)
+            start = log_start(timestamp or 0.0)
+            self._write_date(start)
+            # what python-can's writer does at its first event, from the log's start
+            self.started = self.last_timestamp = start
+            date = self._format_header_datetime(datetime.fromtimestamp(start))
+            self.file.write(f"Begin Triggerblock {date}\n")
+            self.header_written = True
+            super().log_event("Start of measurement", start)
         super().log_event(message, timestamp)
 
     def stop(self) -> None:
@@ -146,6 +172,8 @@ class Recorder(can.Listener):
         self.counts[name] += 1
         self.frames += 1
         self.busload.add(msg)
+        if self.frames == 1 and isinstance(self._writer, can.BLFWriter):
+            self._writer.start_timestamp = log_start(msg.timestamp)
         channel = msg.channel
         msg.channel = self._frame_channel
         try:
