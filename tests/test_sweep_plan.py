@@ -27,6 +27,10 @@ from hil.sweep_plan import GridAxis, SweepError, SweepPlan, UniformAxis, make_pl
         ("sensor.latency=0:1", UniformAxis("sensor.latency", 0.0, 1.0)),
         ("reference.plan.knots=0:3:4", GridAxis("reference.plan.knots", ("0", "1", "2", "3"))),
         ("controller.omega_n=3.0:1.0:3", GridAxis("controller.omega_n", ("3.0", "2.0", "1.0"))),
+        (  # 12 significant digits, not linspace's 0.30000000000000004
+            "controller.zeta=0.2:0.8:7",
+            GridAxis("controller.zeta", ("0.2", "0.3", "0.4", "0.5", "0.6", "0.7", "0.8")),
+        ),
     ],
 )
 def test_vary_grammar(item, axis):
