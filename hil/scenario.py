@@ -363,10 +363,15 @@ def _resolve_file_paths(data: dict[str, Any], directory: Path) -> None:
         reference["path"] = str((directory / path).resolve())
 
 
+def is_scenario_file(spec: str) -> bool:
+    """True when scenario ``spec`` names a TOML file rather than a built-in scenario."""
+    return spec.endswith(".toml") or "/" in spec or Path(spec).is_file()
+
+
 def _scenario_text(spec: str) -> tuple[str, str, Path | None]:
     """The scenario's TOML text, its name in messages, and the directory of its file (None
     for a built-in)."""
-    if spec.endswith(".toml") or "/" in spec or Path(spec).is_file():
+    if is_scenario_file(spec):
         path = Path(spec)
         try:
             return path.read_text(encoding="utf-8"), str(path), path.parent

@@ -341,9 +341,15 @@ def read_sweep(path: Path) -> list[dict[str, str]]:
 
 
 def rerun_command(plan: SweepPlan, spec: RunSpec) -> str:
-    """The ``hil run`` command line that repeats run ``spec`` of ``plan`` exactly."""
+    """The ``hil run`` command line that repeats run ``spec`` of ``plan`` exactly, from any
+    directory (a scenario file is named by its absolute path)."""
+    from hil.scenario import is_scenario_file
+
     sets = " ".join(f"--set {shlex.quote(o)}" for o in spec.overrides(plan.overrides))
-    return f"hil run {shlex.quote(plan.scenario)} {sets}"
+    scenario = plan.scenario
+    if is_scenario_file(scenario):
+        scenario = str(Path(scenario).resolve())
+    return f"hil run {shlex.quote(scenario)} {sets}"
 
 
 # -- internals --------------------------------------------------------------------------------

@@ -175,3 +175,12 @@ def test_metric_stats_ignore_undefined_values_and_are_ordered(values):
     n = len(defined)
     median = defined[n // 2] if n % 2 else 0.5 * (defined[n // 2 - 1] + defined[n // 2])
     assert stats["p50"] == pytest.approx(median, abs=tol)
+
+
+def test_the_rerun_command_of_a_file_scenario_works_from_anywhere(tmp_path, monkeypatch):
+    (tmp_path / "mine.toml").write_text("[run]\nduration = 1.0\n")
+    monkeypatch.chdir(tmp_path)
+    plan = make_plan("mine.toml", [], ["controller.zeta=0.5,0.7"], 1)
+    command = shlex.split(rerun_command(plan, plan.run_specs()[1]))
+    assert command[:3] == ["hil", "run", str(tmp_path / "mine.toml")]
+    assert command[3:] == ["--set", "controller.zeta=0.7", "--set", "run.seed=0"]
