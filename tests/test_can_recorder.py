@@ -229,3 +229,8 @@ def test_a_channel_name_the_numbered_formats_cannot_hold_is_a_one_line_error(tmp
     with Recorder(tmp_path / "x.log", channel_name="run20240101") as rec:  # text: any name
         rec.on_message_received(can.Message(arbitration_id=0x110, data=bytes(8)))
     assert "run20240101" in (tmp_path / "x.log").read_text()
+
+
+def test_missing_directories_of_the_log_are_made(tmp_path):
+    recorder = _record(tmp_path / "new" / "dir" / "frames.asc", _frames())
+    assert len(list(can.LogReader(recorder.path))) == recorder.frames > 0

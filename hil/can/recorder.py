@@ -115,6 +115,7 @@ class Recorder(can.Listener):
     ----------
     path : str or Path
         Log file; the suffix picks the format (:data:`FORMATS`), ``.blf`` when it has none.
+        Missing parent directories are made.
     channel_name : str
         Logical channel written for every frame (``"can0"`` is channel 1 in BLF and ASC).
     codec : Codec, optional
@@ -144,6 +145,8 @@ class Recorder(can.Listener):
         if not path.suffix:
             path = path.with_suffix(FORMATS[0])
         codec = Codec() if codec is None else codec
+        if path.suffix.lower() in FORMATS:
+            path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = _open_writer(path)
         self.path = path
         self.channel_name = channel_name

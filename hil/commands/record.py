@@ -48,7 +48,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument(
-        "out", type=output_path, metavar="OUT", help="the log file; its suffix is the format"
+        "out",
+        type=output_path,
+        metavar="OUT",
+        help="the log file; its suffix is the format (.blf when it has none)",
     )
     p.add_argument("--interface", required=True, metavar="I", help="python-can interface")
     p.add_argument("--channel", metavar="C", help="the interface's channel (can0, ...)")
