@@ -36,7 +36,7 @@ import can
 import numpy as np
 
 from firmware_model.ecu import MotorEcu
-from hil.can.bus import lockstep_bus
+from hil.can.bus import closing, lockstep_bus
 from hil.can.codec import Codec
 from hil.can.faults import FaultInjector, FaultyBus
 from hil.can.node import Ecu
@@ -224,11 +224,11 @@ def build_node(
     node.injector = injector
 
     def ecu_bus(ecu_node: str) -> can.BusABC:
-        bus = stack.enter_context(open_bus())
+        bus = stack.enter_context(closing(open_bus()))
         return bus if injector is None else stack.enter_context(FaultyBus(bus, injector, ecu_node))
 
     if frames_path is not None:
-        tap = stack.enter_context(open_bus())
+        tap = stack.enter_context(closing(open_bus()))
         recorder = Recorder(frames_path, channel_name=channel_name or scenario.bus.channel,
                             codec=codec, bitrate=scenario.bus.bitrate)  # fmt: skip
         node.recorder = stack.enter_context(recorder)

@@ -156,3 +156,36 @@ def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_p
     span = read[-1].timestamp - read[0].timestamp
     assert span == pytest.approx(original[-1].timestamp, abs=0.1)
     assert np.all(np.diff([m.timestamp for m in read]) >= 0)
+
+
+@pytest.mark.slow
+def test_a_recording_whose_server_goes_away_ends_with_one_line_and_a_closed_log(tmp_path):
+    port = _free_port()
+    url = f"ws://127.0.0.1:{port}/"
+    server_log = tmp_path / "server.log"
+    with open(server_log, "w") as server_out:
+        server = subprocess.Popen(
+            [sys.executable, "-m", "can_remote", "--interface", "virtual", "--channel", "gone",
+             "--host", "127.0.0.1", "--port", str(port)],
+            stdout=server_out, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        record = None
+        try:
+            _wait_for(server_log, "Server listening on", 1)
+            out = tmp_path / "cut.asc"
+            record = subprocess.Popen(
+                [sys.executable, "-m", "hil", "record", str(out), "--interface", "remote",
+                 "--channel", url], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            )  # fmt: skip
+            _wait_for(server_log, "Connected to bus", 1)
+            server.kill()
+            server.wait()
+            _, err = record.communicate(timeout=30)
+        finally:
+            for process in (record, server):
+                if process is not None and process.poll() is None:
+                    process.kill()
+                    process.wait()
+    assert record.returncode == 2
+    assert err.count("\n") == 1 and err.startswith(f"hil record: error: lost the bus remote {url}")
+    assert out.read_text().rstrip().endswith("End TriggerBlock")

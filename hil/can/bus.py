@@ -15,6 +15,8 @@ process sees the others' frames, so a run must use a channel name of its own.
 from __future__ import annotations
 
 import queue
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import can
@@ -58,6 +60,20 @@ def open_bus(
         raise BusError(
             f"cannot open CAN interface {interface!r} on channel {channel!r}: {_one_line(exc)}"
         ) from exc
+
+
+@contextmanager
+def closing(bus: can.BusABC) -> Iterator[can.BusABC]:
+    """``bus``, shut down on leaving. A bus whose connection is already lost (a remote server
+    gone) may fail to shut down; that is not a new error, so it is marked shut down all the
+    same and its ``__del__`` does not try again."""
+    try:
+        yield bus
+    finally:
+        try:
+            bus.shutdown()
+        except (OSError, can.CanError):
+            can.BusABC.shutdown(bus)
 
 
 class LockstepBus(VirtualBus):

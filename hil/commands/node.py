@@ -54,8 +54,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import can
+
     from hil.can.bus import open_bus
     from hil.clock import WallClock
+    from hil.errors import BusError
     from hil.runner import run_node
     from hil.scenario import load_scenario
 
@@ -78,6 +81,12 @@ def run(args: argparse.Namespace) -> int:
         stopped = "finished"
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli)
         summary, stopped = None, "stopped"
+    except (OSError, can.CanError) as exc:
+        why = getattr(exc, "strerror", None) or exc
+        raise BusError(
+            f"lost the bus {interface} {channel} ({why}); the frame log so far is closed, "
+            f"outputs in {out}"
+        ) from None
     if not args.quiet:
         if summary is None:
             summary = json.loads((out / "summary.json").read_text())

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import threading
 import time
 
 from hil.cli import output_path
@@ -67,25 +68,32 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import can
 
-    from hil.can.bus import open_bus
+    from hil.can.bus import closing, open_bus
     from hil.can.recorder import Recorder
+    from hil.errors import BusError
 
     interrupted = False
+    lost = _BusLost()
     with (
-        open_bus(args.interface, args.channel, args.bitrate) as bus,
+        closing(open_bus(args.interface, args.channel, args.bitrate)) as bus,
         Recorder(args.out, channel_name=args.channel_name, bitrate=args.bitrate) as recorder,
     ):
         start = time.perf_counter()
-        notifier = can.Notifier(bus, [recorder], timeout=0.05)
+        notifier = can.Notifier(bus, [recorder, lost], timeout=0.05)
         try:
-            time.sleep(args.duration) if args.duration else _forever()
+            lost.failed.wait(args.duration)  # the duration, Ctrl-C/SIGTERM or a lost bus
         except KeyboardInterrupt:
             interrupted = True
         finally:
             notifier.stop()
         elapsed = time.perf_counter() - start
-    counts = ", ".join(f"{n} {c}" for n, c in sorted(recorder.counts.items())) or "none"
     where = f"{args.interface} {args.channel}" if args.channel is not None else args.interface
+    if lost.error is not None:
+        raise BusError(
+            f"lost the bus {where} after {elapsed:.2f} s ({lost.error}); the {recorder.frames} "
+            f"frames received are in {recorder.path}"
+        )
+    counts = ", ".join(f"{n} {c}" for n, c in sorted(recorder.counts.items())) or "none"
     load = recorder.busload.load(elapsed) * 100 if elapsed > 0 else 0.0
     print(
         f"recorded {recorder.frames} frames ({counts}) from {where} in {elapsed:.2f} s into "
@@ -94,6 +102,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _forever() -> None:
-    while True:
-        time.sleep(3600.0)
+class _BusLost:
+    """A ``can.Notifier`` listener that notes the first error of the bus (a remote server
+    gone, say) and sets :attr:`failed`, so the recording ends at once, without a traceback."""
+
+    def __init__(self) -> None:
+        self.error: Exception | None = None
+        self.failed = threading.Event()
+
+    def __call__(self, msg: object) -> None:
+        """Frames are the recorder's business."""
+
+    def on_error(self, exc: Exception) -> None:
+        if self.error is None:
+            self.error = exc
+        self.failed.set()

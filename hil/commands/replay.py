@@ -125,7 +125,7 @@ def replay_into(args: argparse.Namespace) -> int:
 
 
 def replay_onto(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from hil.can.bus import open_bus
+    from hil.can.bus import closing, open_bus
     from hil.errors import LogFormatError
     from hil.logs.play import Player
     from hil.logs.reader import check_format
@@ -136,7 +136,7 @@ def replay_onto(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
     speed = 1.0 if args.speed is None else args.speed
     loops = 1 if args.loop is None else args.loop
     skip = 60.0 if args.skip is None else args.skip
-    with open_bus(args.interface, args.channel, args.bitrate) as bus:
+    with closing(open_bus(args.interface, args.channel, args.bitrate)) as bus:
         player = Player(bus, speed=speed, skip=skip)
         try:
             player.play(str(args.log), loops)
