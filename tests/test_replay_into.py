@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hil.can.bus import copy_frame
 from hil.can.codec import Codec
 from hil.can.recorder import FORMATS, Recorder
 from hil.cli import main
@@ -233,6 +234,10 @@ def test_a_replay_that_cannot_be_done_is_refused(fig4):
     sim_only = [m for m in frames if CODEC.info_by_id(m.arbitration_id).senders[0] != "TRACKER"]
     with pytest.raises(ReplayError, match="the log has no frame of TRACKER"):
         replay_into(sim_only, "tracker", scenario)
+    # one timestamp a million seconds out would be ticked through for hours
+    jumped = [*frames[:-1], copy_frame(frames[-1], timestamp=frames[-1].timestamp + 1e6)]
+    with pytest.raises(ReplayError, match=r"the log is silent for 1e\+06 s after t = "):
+        replay_into(jumped, "tracker", scenario)
 
 
 def _hil(*args, cwd):

@@ -56,6 +56,7 @@ compared up to, not including, its last instant, which may have been cut in the 
 
 from __future__ import annotations
 
+import itertools
 import math
 import uuid
 from collections import Counter
@@ -272,6 +273,7 @@ def replay_into(
     role, nodes = TARGETS[target]
     if not frames:
         raise ReplayError("the log has no frame to replay")
+    _check_gaps(frames)
     origin = float(math.floor(min(msg.timestamp for msg in frames)))
     channel = f"hil-replay-{uuid.uuid4().hex}"
     with ExitStack() as stack:
@@ -315,6 +317,23 @@ def replay_into(
                           rejected=rejected)  # fmt: skip
     _compare(log.codec, expected, sent, result)
     return result
+
+
+#: [s] longest silence between two frames of a log a replay ticks through: the ECUs run at up
+#: to 1 kHz, so an hour-long gap (a damaged timestamp, say) would take minutes of ticking.
+MAX_GAP = 60.0
+
+
+def _check_gaps(frames: Sequence[can.Message]) -> None:
+    """Raise ReplayError for the first gap of more than :data:`MAX_GAP` between frames."""
+    times = sorted(msg.timestamp for msg in frames)
+    for before, after in itertools.pairwise(times):
+        if after - before > MAX_GAP:
+            raise ReplayError(
+                f"the log is silent for {after - before:.6g} s after t = {before:.6f} s (more "
+                f"than {MAX_GAP:g} s): a damaged timestamp, or logs joined; replay a log "
+                "without the gap"
+            )
 
 
 class _Log:
