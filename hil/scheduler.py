@@ -181,15 +181,18 @@ class Scheduler:
 def _interrupts_between_ticks() -> Iterator[list[bool]]:
     """While inside, a SIGINT or SIGTERM that a Python handler would turn into an exception
     where it lands (Ctrl-C; SIGTERM under ``hil``) sets ``stop[0]`` instead, and the scheduler
-    raises KeyboardInterrupt at the next tick. Signals left to the system (ignored, or killing
-    the process) are not touched; nor is anything outside the main thread, which signals never
-    reach. The handlers are restored after."""
+    raises KeyboardInterrupt at the next tick (a second one raises at once, for a stuck tick).
+    Signals left to the system (ignored, or killing the process) are not touched; nor is
+    anything outside the main thread, which signals never reach. The handlers are restored
+    after."""
     stop = [False]
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return
 
     def request(signum: int, frame: object) -> None:
+        if stop[0]:  # asked twice: a tick is stuck, stop where it is
+            raise KeyboardInterrupt
         stop[0] = True
 
     previous = {}

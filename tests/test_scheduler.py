@@ -89,6 +89,19 @@ def test_a_signal_inside_a_tick_stops_the_run_before_the_next_tick(stop):
     assert done[-1] == 0.05 and len(done) == 6
 
 
+def test_a_second_signal_stops_a_stuck_tick_at_once():
+    done = []
+
+    def stuck(now):
+        signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)  # the tick never ends on its own: Ctrl-C twice
+        done.append(now)
+
+    with pytest.raises(KeyboardInterrupt):
+        Scheduler(SimClock(), [PeriodicTask("x", 100.0, stuck)]).run(1.0)
+    assert done == []
+
+
 def test_wall_clock_holds_the_period_and_reports_timing():
     seen = []
     clock = WallClock()
