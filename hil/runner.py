@@ -307,6 +307,7 @@ def run_node(
     interrupted = False
     with ExitStack() as stack:
         node = build_node(scenario, roles, open_bus, stack, frames_path, channel_name)
+        setup_time = time.perf_counter() - wall_start
         tasks = node.tasks()
         if node.plant is not None or node.tracker is not None:
             name = "trace.csv" if node.tracker is not None else "truth.csv"
@@ -323,7 +324,7 @@ def run_node(
         node.drain(0.0)
         wall_time = time.perf_counter() - wall_start
         elapsed = clock.now() if interrupted else duration
-        summary = _summary(scenario, node, elapsed, wall_time, scheduler)
+        summary = _summary(scenario, node, elapsed, wall_time, setup_time, scheduler)
         summary["interrupted"] = interrupted
     if (out_dir / "trace.csv").exists() and node.plant is not None:
         summary["tracking"], summary["estimator"] = _trace_metrics(scenario, out_dir)
@@ -364,7 +365,12 @@ def _after(task: PeriodicTask, then: Callable[[float], None]) -> PeriodicTask:
 
 
 def _summary(
-    scenario: Scenario, node: Node, duration: float, wall_time: float, scheduler: Scheduler
+    scenario: Scenario,
+    node: Node,
+    duration: float,
+    wall_time: float,
+    setup_time: float,
+    scheduler: Scheduler,
 ) -> dict[str, Any]:
     rejected: Counter[str] = Counter()
     for ecu in node.ecus:
@@ -374,7 +380,9 @@ def _summary(
         "seed": scenario.run.seed,
         "duration": duration,
         "wall_time": wall_time,
-        "realtime_factor": duration / wall_time if wall_time > 0 else math.inf,
+        "setup_time": setup_time,  # building the node: planning, the plant, the ECUs
+        # simulated time over the loop's wall time (the setup is paid once per run)
+        "realtime_factor": duration / loop if (loop := wall_time - setup_time) > 0 else math.inf,
     }
     if node.tracker is not None and node.plant is not None:
         summary["tracking"], summary["estimator"] = {}, {}

@@ -56,6 +56,10 @@ def test_run_prints_one_summary_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("paper-fig4: 2 s in ")
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["seed"] == 3 and summary["duration"] == 2.0
+    # the real-time factor is the loop's: the setup (planning, plant, ECUs) is paid once
+    loop = summary["wall_time"] - summary["setup_time"]
+    assert 0.0 < summary["setup_time"] < summary["wall_time"]
+    assert summary["realtime_factor"] == pytest.approx(2.0 / loop)
 
 
 def test_a_run_that_never_sees_a_pose_warns_and_writes_no_plots(tmp_path):

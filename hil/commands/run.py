@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(
             f"{scenario.name}: {scenario.run.duration:g} s in {summary['wall_time']:.2f} s "
-            f"({summary['realtime_factor']:.0f}x real time); RMS position error "
+            f"({summary['setup_time']:.2f} s setup, then {summary['realtime_factor']:.0f}x real "
+            f"time); RMS position error "
             f"{tracking['rms_position_error'] * 1e3:.1f} mm, after settling "
             f"{tracking['rms_position_error_after_settle'] * 1e3:.1f} mm; "
             f"watchdog trips {summary['firmware']['watchdog_trips']}; outputs in {out}",
