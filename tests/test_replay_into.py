@@ -100,6 +100,20 @@ def test_replay_is_exact_under_frame_faults_that_strike_one_side(tmp_path, fault
         assert dict(result.compared) == _sent_by(frames, TARGETS[target][1])
 
 
+def test_replay_is_exact_under_random_frame_faults_that_strike_both_sides(tmp_path):
+    # every message, from every node: each node's faults come from its own random stream, so a
+    # fresh ECU's frames meet the faults its frames met in the run
+    faults = ["faults.drop=0.05", "faults.jitter_ms=4.0", "faults.duplicate=0.05",
+              "faults.reorder=0.05", "faults.bitflip=0.02"]  # fmt: skip
+    scenario, frames = _record_run(tmp_path, "paper-fig4", [*FIG4, *faults])
+    struck = json.loads((tmp_path / "summary.json").read_text())["faults"]["per_message"]
+    for message in ("WheelSpeedCmd", "WheelFeedback", "PoseMeasurement"):
+        assert struck[message]["dropped"] > 0 and struck[message]["delayed"] > 0, message
+    for target in TARGETS:
+        result = replay_into(frames, target, scenario)
+        assert result.identical, f"{target}: {result.first}"
+
+
 @pytest.mark.parametrize("suffix", [".blf", ".asc"])
 def test_replay_is_exact_when_a_delay_holds_back_every_frame(tmp_path, suffix):
     # the log's first frame comes 3 ms or more after t = 0: the formats that count time from a start

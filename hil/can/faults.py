@@ -3,8 +3,9 @@ bit flips and bus-off windows.
 
 A :class:`FaultyBus` wraps one ECU's bus. Its ``send`` hands every frame to a
 :class:`FaultInjector` shared by all the wrapped buses of a run, which decides the frame's fate
-with one seeded ``numpy.random.Generator``; every receiver, the recorder included, then sees the
-same wire. Faults are applied in this order, each frame drawing the same six uniform numbers
+with a seeded random stream per sending node (so a node's faults depend only on what it sends,
+and a replay of one ECU repeats them); every receiver, the recorder included, then sees the same
+wire. Faults are applied in this order, each frame drawing the same six uniform numbers
 whatever the probabilities (so raising one probability never reshuffles the others' choices):
 
 1. *bus off*: a frame sent inside a bus-off window (of its node, or of every node) is lost;
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import zlib
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -146,7 +148,9 @@ class FaultInjector:
     codec : Codec
         The bus contract, for the message names of the counters.
     rng : numpy.random.Generator
-        The one random stream of the frame faults (``component_rng(seed, "faults")``).
+        Seeds the random streams of the frame faults (``component_rng(seed, "faults")``): each
+        sending node draws from a stream of its own, so the faults of a node's frames depend
+        only on the frames it sends, and a replay of that node alone repeats them.
     per_message : mapping of str to FrameFaults
         Faults of the messages named (DBC message names).
     default : FrameFaults
@@ -179,7 +183,8 @@ class FaultInjector:
             raise ScenarioError(
                 f"a fault injector needs a numpy.random.Generator, got {type(rng).__name__}"
             )
-        self._rng = rng
+        self._seed = int(rng.integers(2**63))  # the nodes' streams derive from it
+        self._rngs: dict[str, np.random.Generator] = {}
         self._names = {info.frame_id: info.name for info in codec.messages}
         per_message = dict(per_message or {})
         for name in per_message:
@@ -234,7 +239,10 @@ class FaultInjector:
         if faults is None:
             self._deliver(bus, [msg, *waiting], now, now)
             return
-        u_drop, u_flip, u_bit, u_dup, u_delay, u_swap = self._rng.random(6).tolist()
+        rng = self._rngs.get(node)
+        if rng is None:
+            rng = self._rngs[node] = np.random.default_rng([self._seed, zlib.crc32(node.encode())])
+        u_drop, u_flip, u_bit, u_dup, u_delay, u_swap = rng.random(6).tolist()
         if u_drop < faults.drop:
             self._count("dropped", name)
             self._deliver(bus, waiting, now, now)

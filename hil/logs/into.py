@@ -43,9 +43,8 @@ where the fresh ECU's outputs first differ.
 Frame faults (``[faults]``): the log holds the faulted wire. A frame a delay held is stamped with
 the tick of the fault pump that released it (priority 5, before the ECUs), so a frame off its
 sender's grid and on the pump's is fed as the pump's. The fresh ECUs' buses are wrapped with the
-same seeded injector, so the replay stays exact when every faulted message is sent by the
-replayed nodes, or none is; faults striking both sides draw from one shared random stream in
-the recorded run, which the replay cannot reproduce.
+same seeded injector, whose random streams are per sending node, so the fresh ECUs' frames meet
+the faults they met in the recorded run and the replay stays exact.
 
 Comparison: per message, the n-th frame the fresh ECUs sent against the n-th frame of that message
 in the log: time, id, flags, DLC and data. The first divergence (earliest in log time) names the
