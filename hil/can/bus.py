@@ -34,7 +34,8 @@ def _one_line(exc: BaseException) -> str:
 def open_bus(
     interface: str, channel: str | int | None, bitrate: int | None = None, **options: Any
 ) -> can.BusABC:
-    """Open a python-can bus; close it with ``shutdown()`` or use it as a context manager.
+    """Open a python-can bus, as a :class:`GuardedBus` (its failures are BusErrors); close it
+    with ``shutdown()`` or use it in :func:`closing`.
 
     Parameters
     ----------
@@ -55,11 +56,56 @@ def open_bus(
     if bitrate is not None:
         options["bitrate"] = bitrate
     try:
-        return can.Bus(interface=interface, channel=channel, **options)
+        bus = can.Bus(interface=interface, channel=channel, **options)
     except (can.CanError, ImportError, OSError, ValueError, TypeError) as exc:
         raise BusError(
             f"cannot open CAN interface {interface!r} on channel {channel!r}: {_one_line(exc)}"
         ) from exc
+    return GuardedBus(bus, f"{interface} {channel}")
+
+
+class GuardedBus(can.BusABC):
+    """A live bus whose failures are :class:`~hil.errors.BusError`: whatever its interface
+    raises from ``send`` or ``recv`` (a socket reset, a websocket closed by a remote server that
+    went away, a driver error) becomes one error naming the bus, so the command that uses it
+    stops with one line and closes its files. The wrapper owns the wrapped bus.
+
+    Parameters
+    ----------
+    inner : can.BusABC
+    name : str
+        How messages name the bus (interface and channel).
+    """
+
+    def __init__(self, inner: can.BusABC, name: str) -> None:
+        self.inner = inner
+        self.name = name
+        self.channel_info = inner.channel_info
+        super().__init__(channel=getattr(inner, "channel", None))
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        try:
+            self.inner.send(msg, timeout)
+        except Exception as exc:
+            raise self._lost(exc) from None
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        try:
+            return self.inner.recv(timeout)
+        except Exception as exc:
+            raise self._lost(exc) from None
+
+    @property
+    def state(self) -> can.BusState:
+        return self.inner.state
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        with closing(self.inner):
+            pass
+
+    def _lost(self, exc: Exception) -> BusError:
+        return BusError(f"lost the bus {self.name}: {_one_line(exc)}")
 
 
 @contextmanager

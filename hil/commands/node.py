@@ -54,8 +54,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import can
-
     from hil.can.bus import open_bus
     from hil.clock import WallClock
     from hil.errors import BusError
@@ -81,12 +79,11 @@ def run(args: argparse.Namespace) -> int:
         stopped = "finished"
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli)
         summary, stopped = None, "stopped"
-    except (OSError, can.CanError) as exc:
-        why = getattr(exc, "strerror", None) or exc
-        raise BusError(
-            f"lost the bus {interface} {channel} ({why}); the frame log so far is closed, "
-            f"outputs in {out}"
-        ) from None
+    except BusError as exc:  # the bus failed under the node (hil.can.bus.GuardedBus)
+        raise BusError(f"{exc}; the frame log so far is closed, outputs in {out}") from None
+    if summary is None and not (out / "summary.json").exists():
+        print(f"hil node {args.role}: stopped before it started", file=sys.stderr)
+        return 0
     if not args.quiet:
         if summary is None:
             summary = json.loads((out / "summary.json").read_text())

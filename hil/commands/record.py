@@ -88,11 +88,13 @@ def run(args: argparse.Namespace) -> int:
             notifier.stop()
         elapsed = time.perf_counter() - start
     where = f"{args.interface} {args.channel}" if args.channel is not None else args.interface
-    if lost.error is not None:
+    if isinstance(lost.error, BusError):  # the bus failed (hil.can.bus.GuardedBus)
         raise BusError(
-            f"lost the bus {where} after {elapsed:.2f} s ({lost.error}); the {recorder.frames} "
-            f"frames received are in {recorder.path}"
+            f"{lost.error} after {elapsed:.2f} s; the {recorder.frames} frames received are in "
+            f"{recorder.path}"
         )
+    if lost.error is not None:  # writing the log failed: say so as any file error
+        raise lost.error
     counts = ", ".join(f"{n} {c}" for n, c in sorted(recorder.counts.items())) or "none"
     load = recorder.busload.load(elapsed) * 100 if elapsed > 0 else 0.0
     print(
@@ -103,8 +105,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 class _BusLost:
-    """A ``can.Notifier`` listener that notes the first error of the bus (a remote server
-    gone, say) and sets :attr:`failed`, so the recording ends at once, without a traceback."""
+    """A ``can.Notifier`` listener that notes the first error of its thread (the bus failing, a
+    remote server gone, say; or the log failing to be written) and sets :attr:`failed`, so the
+    recording ends at once, without a traceback."""
 
     def __init__(self) -> None:
         self.error: Exception | None = None
