@@ -17,6 +17,7 @@ import os
 import pkgutil
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from hil.errors import HilError
@@ -94,13 +95,19 @@ def _stop(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one sub-command. SIGTERM stops it as Ctrl-C does (KeyboardInterrupt): every command
-    then closes its logs and writes what it has before it exits."""
+    """Run one sub-command. SIGTERM stops it as Ctrl-C does (KeyboardInterrupt), unless it is
+    ignored: every command then closes its logs and writes what it has before it exits."""
     use_single_threaded_blas()
     parser = build_parser()
     args = parser.parse_args(argv)
     prog = f"hil {args.command}"
-    previous = signal.signal(signal.SIGTERM, _stop)
+    # SIGTERM stops the command as Ctrl-C does, unless the caller chose otherwise (ignored it)
+    handle_term = (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    )
+    if handle_term:
+        signal.signal(signal.SIGTERM, _stop)
     try:
         return int(args.run(args) or 0)
     except HilError as exc:
@@ -114,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if handle_term:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -95,11 +95,14 @@ class Scheduler:
         Each task gets ``now = clock.origin + t`` with ``t`` the clock's time since the start.
         ``on_progress(t)`` is called about every ``progress_every`` seconds of clock time.
         Exceptions propagate; the caller cleans up. Ctrl-C and SIGTERM (in the main thread)
-        raise KeyboardInterrupt between two ticks, never inside one, so no task is left half
-        done (a frame counted but not logged, a log record half written).
+        raise KeyboardInterrupt between two ticks, or after the last, so no task is left half
+        done (a frame counted but not logged, a log record half written); a second one stops
+        a stuck tick at once.
         """
         with _interrupts_between_ticks() as stop:
             self._run(duration, on_progress, progress_every, stop)
+        if stop[0]:  # it came during the last tick
+            raise KeyboardInterrupt
 
     def _run(
         self,

@@ -89,6 +89,15 @@ def test_a_signal_inside_a_tick_stops_the_run_before_the_next_tick(stop):
     assert done[-1] == 0.05 and len(done) == 6
 
 
+def test_a_signal_in_the_last_tick_still_interrupts():
+    def last(now):
+        if now == 0.09:
+            signal.raise_signal(signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        Scheduler(SimClock(), [PeriodicTask("x", 100.0, last)]).run(0.1)
+
+
 def test_a_second_signal_stops_a_stuck_tick_at_once():
     done = []
 
