@@ -348,7 +348,7 @@ def load_scenario(spec: str = "default", overrides: list[str] | tuple[str, ...] 
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
     if directory is not None:
         _resolve_file_paths(data, directory)
-    data.setdefault("name", Path(source).stem if source.endswith(".toml") else spec)
+    data.setdefault("name", Path(source).stem if directory is not None else spec)
     apply_overrides(data, list(overrides), cls=Scenario)
     return load_typed(Scenario, data, source=source)
 

@@ -1,6 +1,7 @@
 """Scenarios: built-ins load, print as TOML that loads back equal, and bad input is named."""
 
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -85,3 +86,10 @@ def test_a_reference_path_in_a_file_is_relative_to_the_file(tmp_path, monkeypatc
     assert from_file.reference.path == str(tmp_path / "sub" / "wp.csv")
     # a --set path is the user's, relative to where they run
     assert load_scenario("sub/s.toml", ["reference.path=wp.csv"]).reference.path == "wp.csv"
+
+
+@pytest.mark.parametrize("file_name", ["noext", "Upper.TOML", "mine.toml"])
+def test_a_file_scenario_is_named_after_its_file(tmp_path, file_name):
+    path = tmp_path / file_name
+    path.write_text("[run]\nduration = 1.0\n")
+    assert load_scenario(str(path)).name == Path(file_name).stem
