@@ -250,7 +250,8 @@ def test_a_replay_that_cannot_be_done_is_refused(fig4):
         replay_into(sim_only, "tracker", scenario)
     # one timestamp a million seconds out would be ticked through for hours
     jumped = [*frames[:-1], copy_frame(frames[-1], timestamp=frames[-1].timestamp + 1e6)]
-    with pytest.raises(ReplayError, match=r"the log is silent for 1e\+06 s after t = "):
+    with pytest.raises(ReplayError, match=r"the log spans 1e\+06 s, more than the scenario's "
+                       r"run.duration 3 s \(its longest silence: 1e\+06 s after t = "):  # fmt: skip
         replay_into(jumped, "tracker", scenario)
 
 

@@ -272,7 +272,7 @@ def replay_into(
     role, nodes = TARGETS[target]
     if not frames:
         raise ReplayError("the log has no frame to replay")
-    _check_gaps(frames)
+    _check_span(frames, scenario.run.duration)
     origin = float(math.floor(min(msg.timestamp for msg in frames)))
     channel = f"hil-replay-{uuid.uuid4().hex}"
     with ExitStack() as stack:
@@ -318,21 +318,24 @@ def replay_into(
     return result
 
 
-#: [s] longest silence between two frames of a log a replay ticks through: the ECUs run at up
-#: to 1 kHz, so an hour-long gap (a damaged timestamp, say) would take minutes of ticking.
-MAX_GAP = 60.0
+#: [s] how much longer than the scenario's run.duration a log may span (the last tick, the
+#: frames a delay fault released after it).
+SPAN_SLACK = 1.0
 
 
-def _check_gaps(frames: Sequence[can.Message]) -> None:
-    """Raise ReplayError for the first gap of more than :data:`MAX_GAP` between frames."""
+def _check_span(frames: Sequence[can.Message], duration: float) -> None:
+    """Raise ReplayError when the log spans more than the scenario's ``duration`` [s] (plus
+    :data:`SPAN_SLACK`): the replay ticks every ECU through the whole span, so a damaged
+    timestamp 10^6 s out would keep it busy for hours."""
     times = sorted(msg.timestamp for msg in frames)
-    for before, after in itertools.pairwise(times):
-        if after - before > MAX_GAP:
-            raise ReplayError(
-                f"the log is silent for {after - before:.6g} s after t = {before:.6f} s (more "
-                f"than {MAX_GAP:g} s): a damaged timestamp, or logs joined; replay a log "
-                "without the gap"
-            )
+    if times[-1] - times[0] > duration + SPAN_SLACK:
+        gap, i = max((after - before, i) for i, (before, after) in enumerate(
+            itertools.pairwise(times)))  # fmt: skip
+        raise ReplayError(
+            f"the log spans {times[-1] - times[0]:.6g} s, more than the scenario's run.duration "
+            f"{duration:g} s (its longest silence: {gap:.6g} s after t = {times[i]:.6f} s): "
+            "a damaged timestamp, or give the run's duration with --set run.duration=S"
+        )
 
 
 class _Log:
