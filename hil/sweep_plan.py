@@ -220,8 +220,11 @@ def _range_axis(key: str, spec: str, low: Any, high: Any, count: Any = None) -> 
     if isinstance(low, int) and isinstance(high, int) and float(step).is_integer():
         texts = tuple(str(low + i * int(step)) for i in range(count))
     else:
-        # 12 significant digits: 0.6, not linspace's 0.6000000000000001
+        # 12 significant digits: 0.6, not linspace's 0.6000000000000001 (unless that merges
+        # points closer than that)
         texts = tuple(repr(float(f"{p:.12g}")) for p in points)
+        if len(set(texts)) < count:
+            texts = tuple(repr(float(p)) for p in points)
     return GridAxis(key, texts)
 
 

@@ -31,6 +31,10 @@ from hil.sweep_plan import GridAxis, SweepError, SweepPlan, UniformAxis, make_pl
             "controller.zeta=0.2:0.8:7",
             GridAxis("controller.zeta", ("0.2", "0.3", "0.4", "0.5", "0.6", "0.7", "0.8")),
         ),
+        (  # points closer than 12 digits keep every digit
+            "run.duration=100:100.0000000001:3",
+            GridAxis("run.duration", ("100.0", "100.00000000005", "100.0000000001")),
+        ),
     ],
 )
 def test_vary_grammar(item, axis):
