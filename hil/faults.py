@@ -14,10 +14,11 @@ Every default is "no fault"; a scenario or ``--set`` turns faults on::
 
 Frame faults (drop, delay, jitter, duplicate, reorder, bitflip, bus-off) are injected on the
 sender side by :class:`hil.can.faults.FaultInjector`; the world faults by the pose sensor and the
-plants (:mod:`hil.world.faults`). Randomness comes from the scenario's seed: one stream for the
-frame faults (``"faults"``), one for the encoders (``"faults.encoder"``); pose outliers use the
-sensor's own stream. With no frame fault configured no bus is wrapped: a run costs and logs
-exactly what it did before. Times are the run's, from t = 0 (simulation time in lockstep).
+plants (:mod:`hil.world.faults`). Randomness comes from the scenario's seed: the frame faults
+from ``"faults"`` (one stream per sending node, derived from it), the encoders from
+``"faults.encoder"``; pose outliers use the sensor's own stream. With no frame fault
+configured no bus is wrapped: a run costs and logs exactly what it did before. Times are the
+run's, from t = 0 (simulation time in lockstep).
 """
 
 from __future__ import annotations

@@ -341,8 +341,8 @@ def read_sweep(path: Path) -> list[dict[str, str]]:
 
 
 def rerun_command(plan: SweepPlan, spec: RunSpec) -> str:
-    """The ``hil run`` command line that repeats run ``spec`` of ``plan`` exactly, from any
-    directory (a scenario file is named by its absolute path)."""
+    """The ``hil run`` command line that repeats run ``spec`` of ``plan`` exactly; a scenario
+    file is named by its absolute path (``--set`` values, paths included, stay as given)."""
     from hil.scenario import is_scenario_file
 
     sets = " ".join(f"--set {shlex.quote(o)}" for o in spec.overrides(plan.overrides))

@@ -64,10 +64,10 @@ class Caster:
     clearance: float = 0.0
 
     def __post_init__(self) -> None:
-        checks.number("caster.x", self.x, "m")
-        checks.number("caster.y", self.y, "m")
-        checks.positive("caster.radius", self.radius, "m")
-        checks.non_negative("caster.clearance", self.clearance, "m")
+        checks.number("robot.casters[].x", self.x, "m")
+        checks.number("robot.casters[].y", self.y, "m")
+        checks.positive("robot.casters[].radius", self.radius, "m")
+        checks.non_negative("robot.casters[].clearance", self.clearance, "m")
 
 
 @dataclass(frozen=True)
@@ -215,12 +215,12 @@ class DcMotorParams:
 
     def __post_init__(self) -> None:
         checks.positive_fields(
-            self, "motor", voltage_max="V", resistance="ohm", k_t="N m/A", k_e="V s/rad",
+            self, "robot.motor", voltage_max="V", resistance="ohm", k_t="N m/A", k_e="V s/rad",
             gear_ratio="",
         )  # fmt: skip
         if self.current_limit is not None:
-            checks.positive("motor.current_limit", self.current_limit, "A")
-        checks.non_negative("motor.viscous_friction", self.viscous_friction, "N m s/rad")
+            checks.positive("robot.motor.current_limit", self.current_limit, "A")
+        checks.non_negative("robot.motor.viscous_friction", self.viscous_friction, "N m s/rad")
 
     @property
     def no_load_speed(self) -> float:
