@@ -99,7 +99,7 @@ def test_ctrl_c_or_sigterm_exit_130_with_the_log_closed_and_the_summary_written(
     assert log.read_text().rstrip().endswith("End TriggerBlock")
     frames = list(can.LogReader(str(log)))
     assert sum(summary["bus"]["frames"].values()) == len(frames)
-    assert frames[-1].timestamp - frames[0].timestamp <= summary["duration"]
+    assert frames[-1].timestamp - frames[0].timestamp <= summary["duration"] + 1e-6  # ASC: 1 us
 
 
 @pytest.mark.parametrize(
