@@ -18,8 +18,11 @@ import pkgutil
 import signal
 import sys
 import threading
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
+from hil.config import toml_value
 from hil.errors import HilError
 
 #: The order ``hil --help`` lists the sub-commands in; every module of :mod:`hil.commands` is
@@ -40,6 +43,30 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def checked(kind: type, ok: Callable[[Any], bool], what: str) -> Callable[[str], Any]:
+    """An argparse type: ``kind(text)`` when ``ok`` of it, else a one-line error naming ``what``."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    return parse
+
+
+def scenario_overrides(args: argparse.Namespace, options: Mapping[str, str]) -> list[str]:
+    """``--set`` items (``args.overrides``), then each of ``options`` (option name -> scenario
+    key, e.g. ``{"seed": "run.seed"}``) that was given, as an override of its key."""
+
+    given = ((key, getattr(args, name, None)) for name, key in options.items())
+    own = [f"{key}={toml_value(value)}" for key, value in given if value is not None]
+    return [*(args.overrides or []), *own]
 
 
 def output_path(text: str) -> Path:

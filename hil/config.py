@@ -243,14 +243,15 @@ def _dump_table(obj: Any, prefix: str, lines: list[str]) -> None:
         elif value is None:
             lines.append(f"# {f.name} =  (not set)")
         else:
-            lines.append(f"{f.name} = {_toml_value(value)}")
+            lines.append(f"{f.name} = {toml_value(value)}")
     for name, value in tables:
         lines.append("")
         lines.append(f"[{_join(prefix, name)}]")
         _dump_table(value, _join(prefix, name), lines)
 
 
-def _toml_value(value: Any) -> str:
+def toml_value(value: Any) -> str:
+    """``value`` (a scalar, an enum, a list, a dataclass) written as a TOML value."""
     if isinstance(value, enum.Enum):
         value = value.value
     if isinstance(value, bool):
@@ -261,9 +262,9 @@ def _toml_value(value: Any) -> str:
         escaped = value.replace("\\", "\\\\").replace('"', '\\"')
         return f'"{escaped}"'
     if isinstance(value, tuple | list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     if dataclasses.is_dataclass(value):
-        items = (f"{k} = {_toml_value(v)}" for k, v in to_mapping(value).items())
+        items = (f"{k} = {toml_value(v)}" for k, v in to_mapping(value).items())
         return "{" + ", ".join(items) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
 

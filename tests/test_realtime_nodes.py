@@ -80,7 +80,7 @@ def test_three_processes_track_in_real_time_like_lockstep(tmp_path):
     ("args", "message"),
     [
         (["node", "sim", "--duration", "-1"], "run.duration must be > 0 s, got -1.0"),
-        (["node", "sim", "--duration", "nan"], "run.duration must be a number, got 'NaN'"),
+        (["node", "sim", "--duration", "nan"], "run.duration must be finite, got nan"),
         (["node", "tracker", "--bitrate", "0"], "bus.bitrate must be > 0 bit/s, got 0"),
         (["bus", "serve", "--port", "70000"], "expected a TCP port 0..65535, got '70000'"),
     ],

@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hil.cli import checked
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -22,23 +24,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     serve = actions.add_parser("serve", help="serve a virtual channel over websockets")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     serve.add_argument(
-        "--port", type=_port, default=54701, help="TCP port (default 54701, 0 = any)"
+        "--port",
+        type=checked(int, lambda v: 0 <= v <= 65535, "a TCP port 0..65535"),
+        default=54701,
+        help="TCP port (default 54701, 0 = any)",
     )
     serve.add_argument(
         "--channel", default="hil-remote", help="name of the virtual channel behind it"
     )
     serve.set_defaults(run=serve_bus)
-
-
-def _port(text: str) -> int:
-    """A TCP port number, 0..65535 (0: any free port)."""
-    try:
-        port = int(text)
-    except ValueError:
-        port = -1
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a TCP port 0..65535, got {text!r}")
-    return port
 
 
 def serve_bus(args: argparse.Namespace) -> int:

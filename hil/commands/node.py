@@ -19,7 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-from hil.cli import output_path
+from hil.cli import output_path, scenario_overrides
+
+#: The options that stand for scenario keys.
+_OPTIONS = {"interface": "bus.interface", "channel": "bus.channel", "bitrate": "bus.bitrate",
+            "duration": "run.duration"}  # fmt: skip
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -60,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from hil.runner import run_node
     from hil.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, [*args.overrides, *_bus_overrides(args)])
+    scenario = load_scenario(args.scenario, scenario_overrides(args, _OPTIONS))
     interface, channel, bitrate = scenario.bus.interface, scenario.bus.channel, scenario.bus.bitrate
     if interface == "virtual":
         bitrate = None  # the virtual interface has no bitrate
@@ -93,11 +97,3 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stdout,
         )
     return 0
-
-
-def _bus_overrides(args: argparse.Namespace) -> list[str]:
-    """The options that stand for scenario keys, as overrides (checked like any other)."""
-    keys = {"interface": "bus.interface", "channel": "bus.channel", "bitrate": "bus.bitrate",
-            "duration": "run.duration"}  # fmt: skip
-    return [f"{key}={json.dumps(getattr(args, option))}" for option, key in keys.items()
-            if getattr(args, option) is not None]  # fmt: skip

@@ -17,17 +17,9 @@ import math
 import threading
 import time
 
-from hil.cli import output_path
+from hil.cli import checked, output_path
 
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"expected a duration > 0 s, got {text!r}")
-    return value
+_SECONDS = checked(float, lambda v: math.isfinite(v) and v > 0.0, "a duration > 0 s")
 
 
 def _channel_name(text: str) -> str:
@@ -57,7 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--interface", required=True, metavar="I", help="python-can interface")
     p.add_argument("--channel", metavar="C", help="the interface's channel (can0, ...)")
     p.add_argument("--bitrate", type=int, metavar="B", help="bit rate [bit/s] to open it with")
-    p.add_argument("--duration", type=_seconds, metavar="S", help="stop after S seconds")
+    p.add_argument("--duration", type=_SECONDS, metavar="S", help="stop after S seconds")
     p.add_argument(
         "--channel-name", type=_channel_name, default="can0", metavar="NAME",
         help="logical channel written for every frame (default can0: channel 1 in BLF and ASC)",

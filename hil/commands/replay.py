@@ -17,29 +17,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
+from hil.cli import checked, scenario_overrides
 from hil.commands.decode import LOG_HELP
 
-
-def _checked(kind: type, ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
-    """An argparse type: ``kind(text)`` when ``ok`` of it, else a one-line error naming ``what``."""
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            value = None
-        if value is None or not ok(value):
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
-        return value
-
-    return parse
-
-
-_POSITIVE = _checked(float, lambda v: math.isfinite(v) and v > 0.0, "a finite number > 0")
-_COUNT = _checked(int, lambda v: v >= 0, "a count >= 0")
+_POSITIVE = checked(float, lambda v: math.isfinite(v) and v > 0.0, "a finite number > 0")
+_COUNT = checked(int, lambda v: v >= 0, "a count >= 0")
 
 #: Options of each mode, which the other mode refuses.
 _MODE_OPTIONS = {
@@ -65,7 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     onto.add_argument("--interface", metavar="I", help="python-can interface (socketcan, ...)")
     onto.add_argument("--channel", metavar="C", help="the interface's channel (can0, ...)")
     onto.add_argument(
-        "--bitrate", type=_checked(int, lambda v: v > 0, "a bit rate > 0 bit/s"), metavar="B",
+        "--bitrate", type=checked(int, lambda v: v > 0, "a bit rate > 0 bit/s"), metavar="B",
         help="bit rate [bit/s] to open the bus with",
     )  # fmt: skip
     onto.add_argument(
@@ -107,9 +91,7 @@ def replay_into(args: argparse.Namespace) -> int:
     from hil.logs.reader import read_frames
     from hil.scenario import load_scenario
 
-    overrides = list(args.overrides or [])
-    if args.seed is not None:
-        overrides.append(f"run.seed={args.seed}")
+    overrides = scenario_overrides(args, {"seed": "run.seed"})
     scenario = load_scenario(args.scenario or "default", overrides)
     frames, damage = read_frames(args.log)
     if damage is not None and not frames:

@@ -14,7 +14,10 @@ import sys
 import time
 from pathlib import Path
 
-from hil.cli import output_path
+from hil.cli import output_path, scenario_overrides
+
+#: The options that stand for scenario keys (also hil sweep's).
+RUN_OPTIONS = {"seed": "run.seed", "duration": "run.duration"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -43,23 +46,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def scenario_overrides(args: argparse.Namespace) -> list[str]:
-    """``--set`` items, then ``--seed`` and ``--duration`` as overrides."""
-    overrides = list(args.overrides)
-    if args.seed is not None:
-        overrides.append(f"run.seed={args.seed}")
-    if args.duration is not None:
-        overrides.append(f"run.duration={args.duration!r}")
-    return overrides
-
-
 def run(args: argparse.Namespace) -> int:
     from hil.clock import SimClock, WallClock
     from hil.progress import ProgressBar
     from hil.runner import run_lockstep
     from hil.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, scenario_overrides(args))
+    scenario = load_scenario(args.scenario, scenario_overrides(args, RUN_OPTIONS))
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = ProgressBar(scenario.run.duration, f"hil run {scenario.name}",
                       enabled=False if args.quiet else None)  # fmt: skip

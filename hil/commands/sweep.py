@@ -62,13 +62,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hil.commands.run import scenario_overrides
+    from hil.cli import scenario_overrides
+    from hil.commands.run import RUN_OPTIONS
     from hil.progress import ProgressBar
     from hil.sweep import SweepInterrupted, open_executor, run_sweep, tidy_runs
     from hil.sweep_plan import make_plan
     from hil.sweep_plots import plot_sweep
 
-    plan = make_plan(args.scenario, scenario_overrides(args), args.vary, args.runs)
+    plan = make_plan(args.scenario, scenario_overrides(args, RUN_OPTIONS), args.vary, args.runs)
     name = Path(plan.scenario).stem
     out = args.out or Path("runs") / f"sweep-{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if (out / "sweep.csv").exists():
