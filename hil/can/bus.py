@@ -101,8 +101,7 @@ class GuardedBus(can.BusABC):
 
     def shutdown(self) -> None:
         super().shutdown()
-        with closing(self.inner):
-            pass
+        shut_down(self.inner)
 
     def _lost(self, exc: Exception) -> BusError:
         return BusError(f"lost the bus {self.name}: {_one_line(exc)}")
@@ -116,10 +115,16 @@ def closing(bus: can.BusABC) -> Iterator[can.BusABC]:
     try:
         yield bus
     finally:
-        try:
-            bus.shutdown()
-        except (OSError, can.CanError):
-            can.BusABC.shutdown(bus)
+        shut_down(bus)
+
+
+def shut_down(bus: can.BusABC) -> None:
+    """``bus.shutdown()``; a bus whose connection is already lost and fails to shut down is
+    marked shut down all the same (see :func:`closing`)."""
+    try:
+        bus.shutdown()
+    except (OSError, can.CanError):
+        can.BusABC.shutdown(bus)
 
 
 class LockstepBus(VirtualBus):
