@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 import uuid
+from contextlib import contextmanager
 
 import can
 import numpy as np
@@ -100,6 +101,30 @@ def _wait_for(path, text, count, timeout=30.0):
     raise AssertionError(f"{text!r} x{count} never appeared in {path}")
 
 
+@contextmanager
+def _remote_server(tmp_path, channel):
+    """A python-can-remote server (a virtual bus shared between processes over a websocket) on
+    127.0.0.1. Yields its url, its log, its process and a list: on leaving, the server and every
+    process put in that list are killed if still running."""
+    port = _free_port()
+    log = tmp_path / "server.log"
+    others = []
+    with open(log, "w") as out:
+        server = subprocess.Popen(
+            [sys.executable, "-m", "can_remote", "--interface", "virtual", "--channel", channel,
+             "--host", "127.0.0.1", "--port", str(port)],
+            stdout=out, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        try:
+            _wait_for(log, "Server listening on", 1)
+            yield f"ws://127.0.0.1:{port}/", log, server, others
+        finally:
+            for process in (*others, server):
+                if process.poll() is None:
+                    process.kill()
+                    process.wait()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_path, stop):
@@ -115,38 +140,23 @@ def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_p
     with Recorder(log, codec=CODEC) as recorder:
         for msg in original:
             recorder.on_message_received(msg)
-    port = _free_port()
-    url = f"ws://127.0.0.1:{port}/"
-    server_log = tmp_path / "server.log"
     hil = [sys.executable, "-m", "hil"]
-    with open(server_log, "w") as server_out:
-        server = subprocess.Popen(
-            [sys.executable, "-m", "can_remote", "--interface", "virtual", "--channel", "bench",
-             "--host", "127.0.0.1", "--port", str(port)],
-            stdout=server_out, stderr=subprocess.STDOUT,
-        )  # fmt: skip
-        record = None
-        try:
-            _wait_for(server_log, "Server listening on", 1)
-            out = tmp_path / "recorded.asc"
-            record = subprocess.Popen([*hil, "record", str(out), "--interface", "remote",
-                                       "--channel", url], stdout=subprocess.PIPE, text=True,
-                                      cwd=tmp_path)  # fmt: skip
-            _wait_for(server_log, "Connected to bus", 1)
-            replay = subprocess.run([*hil, "replay", str(log), "--onto", "--interface", "remote",
-                                     "--channel", url], capture_output=True, text=True,
-                                    timeout=60, cwd=tmp_path)  # fmt: skip
-            assert replay.returncode == 0, replay.stderr
-            assert replay.stdout.startswith("replayed 300 frames (1 loop) onto remote")
-            time.sleep(0.5)  # the last frames on their way through the server
-            record.send_signal(stop)  # Ctrl-C or SIGTERM ends a recording without a duration
-            summary, _ = record.communicate(timeout=30)
-            assert record.returncode == 0
-        finally:
-            for process in (record, server):
-                if process is not None and process.poll() is None:
-                    process.kill()
-                    process.wait()
+    with _remote_server(tmp_path, "bench") as (url, server_log, _, started):
+        out = tmp_path / "recorded.asc"
+        record = subprocess.Popen([*hil, "record", str(out), "--interface", "remote",
+                                   "--channel", url], stdout=subprocess.PIPE, text=True,
+                                  cwd=tmp_path)  # fmt: skip
+        started.append(record)
+        _wait_for(server_log, "Connected to bus", 1)
+        replay = subprocess.run([*hil, "replay", str(log), "--onto", "--interface", "remote",
+                                 "--channel", url], capture_output=True, text=True,
+                                timeout=60, cwd=tmp_path)  # fmt: skip
+        assert replay.returncode == 0, replay.stderr
+        assert replay.stdout.startswith("replayed 300 frames (1 loop) onto remote")
+        time.sleep(0.5)  # the last frames on their way through the server
+        record.send_signal(stop)  # Ctrl-C or SIGTERM ends a recording without a duration
+        summary, _ = record.communicate(timeout=30)
+        assert record.returncode == 0
     assert re.match(r"recorded 300 frames \(WheelFeedback 300\) from remote .* \(interrupted\)$",
                     summary.strip())  # fmt: skip
     read, damage = read_frames(out)
@@ -160,32 +170,17 @@ def test_a_log_replayed_onto_a_remote_bus_is_recorded_back_frame_for_frame(tmp_p
 
 @pytest.mark.slow
 def test_a_recording_whose_server_goes_away_ends_with_one_line_and_a_closed_log(tmp_path):
-    port = _free_port()
-    url = f"ws://127.0.0.1:{port}/"
-    server_log = tmp_path / "server.log"
-    with open(server_log, "w") as server_out:
-        server = subprocess.Popen(
-            [sys.executable, "-m", "can_remote", "--interface", "virtual", "--channel", "gone",
-             "--host", "127.0.0.1", "--port", str(port)],
-            stdout=server_out, stderr=subprocess.STDOUT,
+    with _remote_server(tmp_path, "gone") as (url, server_log, server, started):
+        out = tmp_path / "cut.asc"
+        record = subprocess.Popen(
+            [sys.executable, "-m", "hil", "record", str(out), "--interface", "remote",
+             "--channel", url], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        record = None
-        try:
-            _wait_for(server_log, "Server listening on", 1)
-            out = tmp_path / "cut.asc"
-            record = subprocess.Popen(
-                [sys.executable, "-m", "hil", "record", str(out), "--interface", "remote",
-                 "--channel", url], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            )  # fmt: skip
-            _wait_for(server_log, "Connected to bus", 1)
-            server.kill()
-            server.wait()
-            _, err = record.communicate(timeout=30)
-        finally:
-            for process in (record, server):
-                if process is not None and process.poll() is None:
-                    process.kill()
-                    process.wait()
+        started.append(record)
+        _wait_for(server_log, "Connected to bus", 1)
+        server.kill()
+        server.wait()
+        _, err = record.communicate(timeout=30)
     assert record.returncode == 2
     assert err.count("\n") == 1 and err.startswith(f"hil record: error: lost the bus remote {url}")
     assert out.read_text().rstrip().endswith("End TriggerBlock")
