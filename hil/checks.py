@@ -70,16 +70,16 @@ def integer(name: str, value: Any, minimum: int = 0, unit: str = "") -> int:
 
 def positive_fields(obj: Any, prefix: str, **units: str) -> None:
     """:func:`positive` on each attribute of ``obj`` named in ``units`` (name -> unit), the
-    message naming ``prefix.name``."""
+    message naming ``prefix.name`` (``name`` alone when ``prefix`` is empty)."""
     for name, unit in units.items():
-        positive(f"{prefix}.{name}", getattr(obj, name), unit)
+        positive(_join(prefix, name), getattr(obj, name), unit)
 
 
 def non_negative_fields(obj: Any, prefix: str, **units: str) -> None:
     """:func:`non_negative` on each attribute of ``obj`` named in ``units`` (name -> unit), the
-    message naming ``prefix.name``."""
+    message naming ``prefix.name`` (``name`` alone when ``prefix`` is empty)."""
     for name, unit in units.items():
-        non_negative(f"{prefix}.{name}", getattr(obj, name), unit)
+        non_negative(_join(prefix, name), getattr(obj, name), unit)
 
 
 def probability(name: str, value: Any) -> float:
@@ -96,6 +96,10 @@ def damping(name: str, value: Any) -> float:
     if not 0.0 < result < 1.0:
         raise ScenarioError(f"{name} must be in (0, 1) (damping ratio), got {value!r}")
     return result
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
 
 
 def _unit(unit: str) -> str:

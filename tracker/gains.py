@@ -84,8 +84,7 @@ class ConstantPoleGains:
 
     def __post_init__(self) -> None:
         checks.damping("zeta", self.zeta)
-        checks.positive("omega_n", self.omega_n, "rad/s")
-        checks.positive("u_r1_min", self.u_r1_min, "m/s")
+        checks.positive_fields(self, "", omega_n="rad/s", u_r1_min="m/s")
 
     def __call__(self, u_r1: float, u_r2: float) -> tuple[float, float, float]:
         k13 = 2.0 * self.zeta * self.omega_n  # (15)
@@ -120,9 +119,7 @@ class LyapunovGains:
     name = "lyapunov"
 
     def __post_init__(self) -> None:
-        checks.positive("k1", self.k1, "1/s")
-        checks.positive("k2_bar", self.k2_bar, "1/m^2")
-        checks.positive("k3", self.k3, "1/s")
+        checks.positive_fields(self, "", k1="1/s", k2_bar="1/m^2", k3="1/s")
 
     def __call__(self, u_r1: float, u_r2: float) -> tuple[float, float, float]:
         return self.k1, self.k2_bar * abs(u_r1), self.k3  # (20)

@@ -42,9 +42,7 @@ class KanayamaController:
     kind = "kanayama"
 
     def __post_init__(self) -> None:
-        checks.positive("k_x", self.k_x, "1/s")
-        checks.positive("k_y", self.k_y, "1/m^2")
-        checks.positive("k_theta", self.k_theta, "1/m")
+        checks.positive_fields(self, "", k_x="1/s", k_y="1/m^2", k_theta="1/m")
 
     def compute(
         self, t: float, pose: tuple[float, float, float], reference: Trajectory

@@ -50,8 +50,7 @@ class PurePursuitController:
     _reference: Trajectory | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        checks.positive("lookahead", self.lookahead, "m")
-        checks.positive("search_distance", self.search_distance, "m")
+        checks.positive_fields(self, "", lookahead="m", search_distance="m")
 
     def compute(
         self, t: float, pose: tuple[float, float, float], reference: Trajectory
