@@ -6,6 +6,7 @@ from can.interfaces import virtual
 from helpers import bus_serve
 from hypothesis import HealthCheck, settings
 
+from hil.world import world_pool
 from hil.world.bullet import pybullet
 
 settings.register_profile(
@@ -50,10 +51,11 @@ def _connected_physics_clients() -> set[int]:
 
 @pytest.fixture(autouse=True)
 def no_leaked_physics_clients():
-    """Fail a test that leaves a PyBullet physics client connected."""
+    """Fail a test that leaves a PyBullet physics client connected (other than the idle worlds
+    :mod:`hil.world.world_pool` keeps)."""
     before = _connected_physics_clients()
     yield
-    leaked = _connected_physics_clients() - before
+    leaked = _connected_physics_clients() - before - world_pool.idle_clients()
     assert not leaked, f"physics clients left connected: {sorted(leaked)}"
 
 

@@ -10,6 +10,7 @@ from hil.can.codec import Codec
 from hil.report.trace import TRACE_COLUMNS, read_trace
 from hil.scenario.loader import load_scenario
 from hil.sim.run import run_lockstep
+from hil.world import world_pool
 
 NOISE_FREE = ["plant.sigma_wheel=0", "sensor.sigma_xy=0", "sensor.sigma_theta=0"]
 
@@ -21,10 +22,17 @@ def _run(tmp_path, name, overrides, spec="paper-fig4"):
 
 
 @pytest.mark.parametrize("plant", ["ideal", "pybullet"])
-def test_same_seed_gives_byte_identical_log_and_trace(tmp_path, plant):
+def test_same_seed_gives_byte_identical_log_and_trace(tmp_path, plant, monkeypatch):
     overrides = [f"plant.type={plant}", "run.duration=2.0", "run.seed=7"]
-    a, _ = _run(tmp_path, "a", overrides)
-    b, _ = _run(tmp_path, "b", overrides)
+    built = []
+    create = world_pool.create_world
+    monkeypatch.setattr(
+        world_pool, "create_world", lambda *args: built.append(args) or create(*args)
+    )
+    world_pool.clear()
+    a, _ = _run(tmp_path, "a", overrides)  # on a PyBullet world built anew
+    b, _ = _run(tmp_path, "b", overrides)  # on a's world, reused
+    assert len(built) == (plant == "pybullet")
     for name in ("frames.blf", "trace.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     c, _ = _run(tmp_path, "c", [f"plant.type={plant}", "run.duration=2.0", "run.seed=8"])

@@ -4,11 +4,10 @@ and the physics floor. Every test must leave no physics client connected."""
 import math
 
 import numpy as np
-import pybullet as p
 import pytest
 
 from hil.errors import ParameterError
-from hil.world import robot_body
+from hil.world import robot_body, world_pool
 from hil.world.params import DcMotorParams, PlantParams
 from hil.world.physics_floor import physics_floor
 from hil.world.plant import PLANTS, Plant, make_plant
@@ -241,20 +240,12 @@ def test_wheel_noise_is_a_voltage_disturbance_that_shifts_the_free_speed():
         assert w == pytest.approx(0.5 / EMF + n, abs=0.02)
 
 
-def test_close_disconnects_the_client():
-    plant = PyBulletPlant(PARAMS, DT)
-    client = plant._client
-    assert p.getConnectionInfo(physicsClientId=client)["isConnected"]
-    plant.close()
-    assert not p.getConnectionInfo(physicsClientId=client)["isConnected"]
-    plant.close()
-
-
 def test_a_failed_build_disconnects_its_client(monkeypatch):
     def fail(*args):
         raise RuntimeError("settling failed")
 
     monkeypatch.setattr(robot_body, "_settle", fail)
+    world_pool.clear()  # else a world kept from an earlier test is reused, not built
     with pytest.raises(RuntimeError, match="settling failed"):
         PyBulletPlant(PARAMS, DT)
     # the autouse fixture in conftest.py fails the test if the client stayed connected

@@ -14,16 +14,18 @@ import math
 import numpy as np
 
 from hil.angles import wrap_angle
+from hil.world import world_pool
 from hil.world.bullet import pybullet as p
 from hil.world.dc_motor import DcMotor
 from hil.world.params import PlantParams
 from hil.world.plant_base import PlantBase
 from hil.world.plant_faults import PlantFaults, encoder_glitches
-from hil.world.robot_body import create_world
 
 
 class PyBulletPlant(PlantBase):
-    """A PyBullet robot in its own DIRECT client (a :class:`~hil.world.plant.Plant`).
+    """A PyBullet robot in a DIRECT client of its own while it lives (a
+    :class:`~hil.world.plant.Plant`): a settled world of the same parameters that an earlier
+    plant of the process released (:mod:`hil.world.world_pool`), else one built anew.
 
     Parameters
     ----------
@@ -73,13 +75,17 @@ class PyBulletPlant(PlantBase):
         self._slip_steps = 0
         self._voltage: tuple[float | None, float | None] = (0.0, 0.0)
         self._currents = (0.0, 0.0)
-        world = create_world(params.robot, self._dt, self._initial_pose, self._faults.slip_patch)
+        world = world_pool.acquire(
+            params.robot, self._dt, self._initial_pose, self._faults.slip_patch
+        )
+        self._world = world
         self._client = world.client
         self._patch = world.patch
         self._body = world.body
         self._wheels = list(world.wheels)
         self._com = world.com_offset
         self._connected = True
+        self._stepping = False
 
     # -- WheelHardware ------------------------------------------------------------------------
 
@@ -118,6 +124,7 @@ class PyBulletPlant(PlantBase):
         i_right, tau_right = self._motors[1].drive(v_right, w_right)
         self._currents = (i_left, i_right)
         client = self._client
+        self._stepping = True  # until the step is whole: a world left mid-step is not reused
         p.setJointMotorControlArray(
             self._body,
             self._wheels,
@@ -126,6 +133,7 @@ class PyBulletPlant(PlantBase):
             physicsClientId=client,
         )
         p.stepSimulation(physicsClientId=client)
+        self._stepping = False
         left, right = p.getJointStates(self._body, self._wheels, physicsClientId=client)
         self._angles = (left[0], right[0])
         self._speeds = (left[1], right[1])
@@ -161,7 +169,11 @@ class PyBulletPlant(PlantBase):
         }
 
     def close(self) -> None:
-        """Disconnect the physics client (idempotent)."""
+        """Give the world back to :mod:`~hil.world.world_pool` for the next plant of the same
+        parameters (disconnected when a step was left unfinished); idempotent."""
         if self._connected:
             self._connected = False
-            p.disconnect(physicsClientId=self._client)
+            if self._stepping:
+                world_pool.discard(self._world)
+            else:
+                world_pool.release(self._world)
