@@ -104,12 +104,20 @@ def test_the_key_follows_the_planners_source_and_numpy(tmp_path, monkeypatch):
     for file in source.glob("*.py"):
         (copy / file.name).write_bytes(file.read_bytes())
     monkeypatch.setattr(plan_cache.resources, "files", lambda package: copy)
-    before = plan_cache.plan_key(PROBLEM)
+
+    def key_in_a_new_process() -> str:  # the version is computed once per process
+        plan_cache.planner_version.cache_clear()
+        return plan_cache.plan_key(PROBLEM)
+
+    before = key_in_a_new_process()
     profile = copy / "profile.py"
     profile.write_text(profile.read_text() + "\n# a change\n")
-    edited = plan_cache.plan_key(PROBLEM)
+    edited = key_in_a_new_process()
+    assert plan_cache.plan_key(PROBLEM) == edited
     monkeypatch.setattr(np, "__version__", "0.0.0")
-    assert len({before, edited, plan_cache.plan_key(PROBLEM)}) == 3
+    assert len({before, edited, key_in_a_new_process()}) == 3
+    monkeypatch.undo()
+    plan_cache.planner_version.cache_clear()
 
 
 def _valid_entry(cache) -> dict:

@@ -22,6 +22,7 @@ The cache directory is ``$HIL_PLAN_CACHE`` when that names a directory, else
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -104,9 +105,11 @@ def plan_key(problem: Problem) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+@functools.cache
 def planner_version() -> str:
     """What a plan's numbers depend on beyond its problem: a digest of the planner's source,
-    the numpy, scipy and Python versions, the machine and the BLAS kernel."""
+    the numpy, scipy and Python versions, the machine and the BLAS kernel; computed once per
+    process (its planner is the one it imported)."""
     digest = hashlib.sha256()
     package = resources.files("planner")
     for item in sorted(package.iterdir(), key=lambda f: f.name):
