@@ -8,7 +8,9 @@ benchmark runs; its median over ``--repeats``. The sweep is timed end to end (``
 a pool opened and warmed up first, so worker start-up and imports are not counted, but each
 run's scenario loading, planning or plan cache lookup, node construction, summary and files
 are). Also timed: sweep runs one after another in this process (:func:`hil.sweep.run.run_one`),
-whose ratio to the loop is the per-run overhead without two workers contending for the cores.
+whose ratio to the loop is the per-run overhead without two workers contending for the cores;
+and the loop run in every worker at once, what the machine gives loops that share it, with the
+sweep's ratio to that.
 The target: the sweep within 1.15x of ``runs / workers`` loops (the per-run overhead in
 a worker is small) on a 2-core machine that is otherwise idle. Prints both, their ratio, the
 sweep's runs per minute, and the load average.
@@ -59,6 +61,11 @@ def main() -> None:
         with open_executor(args.workers) as (executor, label):
             run_sweep(make_plan("default", ["run.duration=0.5"], [], 2 * args.workers),
                       root / "warm-up", executor)  # fmt: skip
+            together = []  # the loop in every worker at once: what two cores give two loops
+            for _ in range(max(5, args.repeats)):
+                futures = [executor.submit(loop_in_a_worker, str(root))
+                           for _ in range(args.workers)]  # fmt: skip
+                together.append(statistics.mean(f.result() for f in futures))
             sweeps = []
             for k in range(args.repeats):
                 start = time.perf_counter()
@@ -79,8 +86,20 @@ def main() -> None:
     print(f"  sweep, end to end                      {sweep:8.3f} s   "
           f"{60 * args.runs / sweep:6.0f} runs per minute")  # fmt: skip
     print(f"  sweep / loops: {sweep / floor:.3f}x (target <= 1.15x)")
+    both = statistics.median(together)
+    print(f"  loop of one run, {args.workers} at once (one per worker) {both:8.3f} s   "
+          f"{both / one:.3f}x the loop")  # fmt: skip
+    print(f"  sweep / {args.runs / args.workers:g} loops at once: "
+          f"{sweep / (args.runs / args.workers * both):.3f}x")  # fmt: skip
     print(f"load average (1 min): {load_before:.2f} before, {os.getloadavg()[0]:.2f} after, "
           f"on {os.cpu_count()} CPUs")  # fmt: skip
+
+
+def loop_in_a_worker(directory: str) -> float:
+    """Wall time [s] of one loop of ``default`` in a pool worker (after one untimed)."""
+    scenario = load_scenario("default")
+    loop(scenario, Path(directory), timed=False)
+    return loop(scenario, Path(directory), timed=False)[0]
 
 
 if __name__ == "__main__":
