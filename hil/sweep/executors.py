@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
 from collections.abc import Iterator
@@ -12,18 +11,13 @@ from contextlib import contextmanager
 from multiprocessing import get_context
 from typing import Any
 
+from hil.cpus import usable_cpus
 from hil.errors import HilError
 from hil.sweep.plan import SweepError
 
 
 class ClusterError(HilError, OSError):
     """A Dask scheduler cannot be used: dask.distributed is not installed or not reachable."""
-
-
-def default_workers() -> int:
-    """The CPUs this process may run on (the default size of the local pool)."""
-    affinity = getattr(os, "sched_getaffinity", None)
-    return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
 
 
 def _ignore_sigint() -> None:
@@ -41,7 +35,7 @@ def open_executor(
     Parameters
     ----------
     workers : int, optional
-        Size of the local process pool (default :func:`default_workers`); ignored with a
+        Size of the local process pool (default :func:`hil.cpus.usable_cpus`); ignored with a
         scheduler. On Linux workers are forked, before any thread of the pool runs: they
         start at once with this process's imports (spawned, each would import numpy, PyBullet
         and the rest again, about 0.6 s); elsewhere they are spawned.
@@ -71,7 +65,7 @@ def open_executor(
             finally:
                 executor.shutdown(wait=False)
         return
-    n = default_workers() if workers is None else workers
+    n = usable_cpus() if workers is None else workers
     if n < 1:
         raise SweepError(f"--workers must be >= 1 process, got {n}")
     method = "fork" if sys.platform.startswith("linux") else "spawn"

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
-import os
 import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -30,6 +29,7 @@ from typing import Any
 
 import can
 
+from hil import cpus
 from hil.can.codec import Codec
 from hil.report.trace import TraceRow, TruthRow
 from hil.scenario.sections import Scenario
@@ -60,7 +60,7 @@ class McapWorker:
         self._process: Any = None
         self._view: RunView | None = None
         self._file: McapFile | None = None
-        if "fork" not in multiprocessing.get_all_start_methods() or _cpus() < 2:
+        if "fork" not in multiprocessing.get_all_start_methods() or cpus.usable_cpus() < 2:
             self._file = McapFile(path)
             self._view = RunView(scenario, codec, [self._file], reference)
             return
@@ -167,12 +167,6 @@ def _serve(
         outcome = exc
     with contextlib.suppress(OSError):  # the run is gone: the file is finished all the same
         connection.send(outcome)
-
-
-def _cpus() -> int:
-    """The CPUs this process may run on."""
-    affinity = getattr(os, "sched_getaffinity", None)
-    return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
 
 
 def _receive(connection: Connection) -> list[tuple[Any, ...]] | None:
