@@ -17,6 +17,10 @@
 - :func:`foxglove_schema`: Foxglove's own JSON Schema of a message type (``tests/data/foxglove``).
 - :func:`hil_limited`: the real ``hil`` command in a subprocess whose address space is limited
   (hostile input cannot take the machine down, even when a bound is lost).
+- :class:`FakeClock`, :class:`ListBus`: a clock always on time and a bus that keeps what it is
+  sent (the players' tests).
+- :func:`tracker_within`: a check, after each tick of a fuzzed tracker, that its commands stay
+  finite and within the wheel-speed limit.
 - :func:`start_hil`, :func:`stop_hil`, :class:`PoseSource`: the real ``hil`` command in the
   background, stopped as Ctrl-C stops it, and a pose sensor on a real-time bus (the
   interoperability tests; their ``bus_server`` fixture is in ``conftest.py``).
@@ -290,3 +294,49 @@ class Cia402Bench:
     def close(self):
         self.server_bus.shutdown()
         self.host.shutdown()
+
+
+class FakeClock:
+    """Records the deadlines it is asked to wait for; it is always exactly on time."""
+
+    def __init__(self):
+        self.deadlines = []
+
+    def start(self):
+        pass
+
+    def wait_until(self, t):
+        self.deadlines.append(t)
+        return t
+
+
+class ListBus(can.BusABC):
+    """A bus that keeps what it is sent; refuses frames with id ``refuse``."""
+
+    def __init__(self, refuse=None):
+        super().__init__(channel="list")
+        self.sent = []
+        self.refuse = refuse
+        self._is_shutdown = True  # nothing to release
+
+    def send(self, msg, timeout=None):
+        if msg.arbitration_id == self.refuse:
+            raise can.CanError("bus off")
+        self.sent.append(msg)
+
+    def _recv_internal(self, timeout):
+        return None, False
+
+
+def tracker_within(limit):
+    """A check for after each tick of a tracker ECU: its last wheel commands are finite and
+    within ``limit`` [rad/s], its pose estimate finite."""
+
+    def check(tracker, now):
+        sample = tracker.last
+        if sample is not None:
+            wheels = (sample.wheel_left, sample.wheel_right)
+            assert all(math.isfinite(w) and abs(w) <= limit * (1 + 1e-12) for w in wheels)
+            assert all(map(math.isfinite, sample.estimate))
+
+    return check

@@ -10,12 +10,11 @@ within the motor's limit and max profile velocity never beyond it; the master's 
 stay finite and within their limit.
 """
 
-import math
 import struct
 
 import can
 import numpy as np
-from helpers import FirstOrderWheels
+from helpers import FirstOrderWheels, tracker_within
 
 from hil.can.bus import lockstep_bus
 from hil.ecus.base import REJECTION_REASONS
@@ -199,17 +198,9 @@ def master_frames(rng, n):
 def test_fuzz_the_master(request):
     rng = np.random.default_rng(403)
     frames = master_frames(rng, FRAMES)
-    limit = SCENARIO.firmware.wheel_speed_max
-
-    def commands(tracker, now):
-        sample = tracker.last
-        if sample is not None:
-            wheels = (sample.wheel_left, sample.wheel_right)
-            assert all(math.isfinite(w) and abs(w) <= limit * (1 + 1e-12) for w in wheels)
-            assert all(map(math.isfinite, sample.estimate))
 
     tracker = feed(request.node.name, lambda bus: make_tracker(SCENARIO, bus, CODEC), frames,
-                   commands)  # fmt: skip
+                   tracker_within(SCENARIO.firmware.wheel_speed_max))  # fmt: skip
     expected = stateless_counts(frames, "TRACKER")
     assert tracker.ignored == expected.pop("ignored")
     assert set(tracker.rejected) <= set(REJECTION_REASONS)

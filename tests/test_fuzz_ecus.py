@@ -12,7 +12,7 @@ import math
 
 import can
 import numpy as np
-from helpers import FirstOrderWheels
+from helpers import FirstOrderWheels, tracker_within
 
 from hil.can.bus import lockstep_bus
 from hil.can.codec import Codec
@@ -181,17 +181,9 @@ def test_fuzz_the_motor_ecu(request):
 def test_fuzz_the_tracker_ecu(request):
     rng = np.random.default_rng(62)
     frames = fuzz_frames(rng, messages_of("TRACKER"), FRAMES)
-    limit = FIRMWARE.wheel_speed_max
-
-    def commands(tracker, now):
-        sample = tracker.last
-        if sample is not None:
-            wheels = (sample.wheel_left, sample.wheel_right)
-            assert all(math.isfinite(w) and abs(w) <= limit * (1 + 1e-12) for w in wheels)
-            assert all(map(math.isfinite, sample.estimate))
 
     tracker = feed(request.node.name, lambda bus: make_tracker(SCENARIO, bus, CODEC), frames,
-                   commands)  # fmt: skip
+                   tracker_within(FIRMWARE.wheel_speed_max))  # fmt: skip
     accepted = check_accounting(tracker, frames, "TRACKER")
     assert accepted > FRAMES // 10 and tracker.initialised
     assert tracker.rejected["counter_repeated"] > 0 and tracker.rejected["counter_stale"] > 0

@@ -8,6 +8,7 @@ import sys
 import can
 import numpy as np
 import pytest
+from helpers import FakeClock, ListBus
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -82,33 +83,6 @@ def test_decode_and_plot_say_it_once_and_keep_the_order(tmp_path, command):
     if command == "decode":
         counters = [int(line.rsplit("=", 1)[1]) for line in done.stdout.splitlines()]
         assert counters == list(range(len(STEPS)))
-
-
-class FakeClock:
-    """Records the deadlines it is asked to wait for; it is always exactly on time."""
-
-    def __init__(self):
-        self.deadlines = []
-
-    def start(self):
-        pass
-
-    def wait_until(self, t):
-        self.deadlines.append(t)
-        return t
-
-
-class ListBus(can.BusABC):
-    def __init__(self):
-        super().__init__(channel="list")
-        self.sent = []
-        self._is_shutdown = True  # nothing to release
-
-    def send(self, msg, timeout=None):
-        self.sent.append(msg)
-
-    def _recv_internal(self, timeout):
-        return None, False
 
 
 def test_the_player_takes_a_step_back_as_a_gap_of_zero(tmp_path):

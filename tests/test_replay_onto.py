@@ -8,43 +8,12 @@ import uuid
 import can
 import numpy as np
 import pytest
+from helpers import FakeClock, ListBus
 
 from hil.can.recorder import Recorder
 from hil.errors import LogFormatError
 from hil.logs.errors import ReplayError
 from hil.logs.replay_onto import Player
-
-
-class FakeClock:
-    """Records the deadlines it is asked to wait for; it is always exactly on time."""
-
-    def __init__(self):
-        self.deadlines = []
-
-    def start(self):
-        pass
-
-    def wait_until(self, t):
-        self.deadlines.append(t)
-        return t
-
-
-class ListBus(can.BusABC):
-    """A bus that keeps what it is sent; refuses frames with id ``refuse``."""
-
-    def __init__(self, refuse=None):
-        super().__init__(channel="list")
-        self.sent = []
-        self.refuse = refuse
-        self._is_shutdown = True  # nothing to release
-
-    def send(self, msg, timeout=None):
-        if msg.arbitration_id == self.refuse:
-            raise can.CanError("bus off")
-        self.sent.append(msg)
-
-    def _recv_internal(self, timeout):
-        return None, False
 
 
 def _log(path, times, start=100.0):
