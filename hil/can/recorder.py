@@ -152,7 +152,16 @@ def _open_writer(path: Path) -> can.io.generic.MessageWriter:
         from hil.can.mf4 import ReproducibleMF4Writer
 
         return ReproducibleMF4Writer(path, log_start)
-    return can.Logger(path)
+    # python-can's writer of the suffix, as can.Logger would pick it (which reads every
+    # installed package's entry points on each call, for writer plugins: 3 ms and more)
+    return _WRITERS[suffix](path)
+
+
+_WRITERS: dict[str, type[can.io.generic.MessageWriter]] = {
+    ".blf": can.BLFWriter,
+    ".log": can.CanutilsLogWriter,
+    ".csv": can.CSVWriter,
+}
 
 
 class Recorder(can.Listener):
