@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import types
 import typing
@@ -65,7 +66,7 @@ def load_typed(
     if not isinstance(data, Mapping):
         what = where or "scenario"
         raise ScenarioError(_msg(source, f"{what} must be a table, got {_show(data)}"))
-    hints = typing.get_type_hints(cls, include_extras=True)
+    hints = _hints(cls, True)
     known = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
     for key in data:
         if key not in known:
@@ -255,7 +256,7 @@ def _convert_scalar(hint: Any, value: Any, key: str, source: str) -> Any:
 def _check_key(cls: type, parts: list[str]) -> None:
     node: Any = cls
     for i, part in enumerate(parts):
-        hints = typing.get_type_hints(node)
+        hints = _hints(node, False)
         if part not in hints:
             where = ".".join(parts[:i])
             hint = did_you_mean(part, hints)
@@ -338,3 +339,10 @@ def _msg(source: str, text: str) -> str:
 
 def _show(value: Any) -> str:
     return repr(value) if not isinstance(value, dict) else "a table"
+
+
+@functools.cache
+def _hints(cls: type, annotated: bool) -> dict[str, Any]:
+    """The type hints of dataclass ``cls``, ``Annotated`` kept when ``annotated``; evaluated
+    once per class (read them, never change them)."""
+    return typing.get_type_hints(cls, include_extras=annotated)
