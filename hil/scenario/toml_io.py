@@ -66,7 +66,7 @@ def load_typed(
     if not isinstance(data, Mapping):
         what = where or "scenario"
         raise ScenarioError(_msg(source, f"{what} must be a table, got {_show(data)}"))
-    hints = _hints(cls, True)
+    hints = _hints(typing.cast(type, cls), True)  # type[T] is hashable, as every class
     known = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
     for key in data:
         if key not in known:
