@@ -1,9 +1,8 @@
 """Plots of a finished run, drawn from its written data (``trace.csv``), never inside the loop.
 
-Drawn for speed where a user waits for them (``hil run``): bare :class:`~matplotlib.figure.Figure`
-objects on the Agg canvas (no pyplot state), a fixed layout instead of ``tight_layout`` (which
-draws every figure once more to measure it), and log-axis labels in plain text (the default
-ones go through mathtext, whose parser takes a fifth of a second to build).
+Drawn for speed where a user waits for them (``hil run``): figures of :mod:`hil.report.figures`
+(fixed layout, no pyplot), and log-axis labels in plain text (the default ones go through
+mathtext, whose parser takes a fifth of a second to build).
 """
 
 from __future__ import annotations
@@ -14,22 +13,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hil.report.figures import DPI, PNG_COMPRESSION, figure, save
 from hil.report.metrics import position_error
 from hil.report.trace import read_trace
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
-
-#: [in] margins around the axes of every run figure: room for the tick labels and the y label
-#: on the left, the x label below, the title above.
-MARGINS = {"left": 0.95, "right": 0.15, "top": 0.36, "bottom": 0.59}
-#: Space between stacked axes, as a fraction of the axes' height.
-HSPACE = 0.15
-DPI = 110
-#: zlib level of the PNGs: 1 writes them in half the time of the default 6, 15 % larger.
-PNG_COMPRESSION = 1
-
 
 #: The figures of a run, by name (each written as ``<name>.png``), in order.
 FIGURES = ("path", "errors", "inputs", "wheels")
@@ -50,7 +40,7 @@ def plot_run(
         "inputs": lambda: _inputs_figure(trace),
         "wheels": lambda: _wheels_figure(trace, voltage_max),
     }
-    return [_save(draw[name](), run_dir / f"{name}.png") for name in FIGURES if name in only]
+    return [save(draw[name](), run_dir / f"{name}.png") for name in FIGURES if name in only]
 
 
 def warm_up() -> None:
@@ -58,7 +48,7 @@ def warm_up() -> None:
     renderer made), so the first run figure drawn after it pays none of that."""
     import io
 
-    fig = _figure(2, 2)
+    fig = figure(2, 2)
     ax = fig.subplots()
     ax.semilogy([0.0, 1.0], [1e-3, 1e-1])
     plain_log_labels(ax)
@@ -66,24 +56,9 @@ def warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
 
 
-def _figure(width: float, height: float) -> Figure:
-    """An empty figure of ``width`` x ``height`` [in] with the fixed :data:`MARGINS`."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height))
-    fig.subplots_adjust(
-        left=MARGINS["left"] / width,
-        right=1.0 - MARGINS["right"] / width,
-        top=1.0 - MARGINS["top"] / height,
-        bottom=MARGINS["bottom"] / height,
-        hspace=HSPACE,
-    )
-    return fig
-
-
 def _path_figure(trace: dict[str, np.ndarray]) -> Figure:
     """Reference, true and estimated paths in the world frame."""
-    fig = _figure(6, 6)
+    fig = figure(6, 6)
     ax = fig.subplots()
     ax.plot(trace["ref_x"], trace["ref_y"], "k--", lw=1, label="reference")
     ax.plot(trace["x"], trace["y"], "C0", lw=1.5, label="robot (true)")
@@ -100,7 +75,7 @@ def _path_figure(trace: dict[str, np.ndarray]) -> Figure:
 def _errors_figure(trace: dict[str, np.ndarray]) -> Figure:
     """e1, e2, e3 (eq. 5) and the position error on a log scale."""
     t = trace["t"]
-    fig = _figure(8, 8)
+    fig = figure(8, 8)
     axes = fig.subplots(4, 1, sharex=True)
     for ax, key, unit in zip(axes, ("e1", "e2", "e3"), ("m", "m", "rad"), strict=False):
         ax.plot(t, trace[key], lw=1)
@@ -117,7 +92,7 @@ def _errors_figure(trace: dict[str, np.ndarray]) -> Figure:
 def _inputs_figure(trace: dict[str, np.ndarray]) -> Figure:
     """v and omega: feedforward against feedforward + feedback (the paper's Fig. 4)."""
     t = trace["t"]
-    fig = _figure(8, 6)
+    fig = figure(8, 6)
     axes = fig.subplots(2, 1, sharex=True)
     for ax, key, unit in zip(axes, ("v", "omega"), ("m/s", "rad/s"), strict=True):
         ax.plot(t, trace[f"{key}_ff"], "k--", lw=1, label="feedforward")
@@ -133,7 +108,7 @@ def _inputs_figure(trace: dict[str, np.ndarray]) -> Figure:
 def _wheels_figure(trace: dict[str, np.ndarray], voltage_max: float | None) -> Figure:
     """Wheel setpoints against measured speeds, and the motor voltages with their limit."""
     t = trace["t"]
-    fig = _figure(8, 8)
+    fig = figure(8, 8)
     axes = fig.subplots(3, 1, sharex=True)
     for ax, side in zip(axes[:2], ("left", "right"), strict=True):
         ax.plot(t, trace[f"wheel_sp_{side}"], "k--", lw=1, label="setpoint")
@@ -181,8 +156,3 @@ def plain_log_labels(ax: Axes) -> None:
 
     ax.yaxis.set_major_formatter(PlainLogFormatter(10))
     ax.yaxis.set_minor_formatter(PlainLogFormatter(10, labelOnlyBase=False))
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
-    return path

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from hil.report.figures import MARGINS, figure, save
 from hil.sweep.report import read_sweep
 
 #: The metrics plotted: column of sweep.csv and axis label (shown in mm).
@@ -23,12 +24,8 @@ ERRORS = (
 
 def plot_sweep(sweep_dir: Path) -> list[Path]:
     """Write the plots of the sweep in ``sweep_dir`` next to its ``sweep.csv``; return their paths
-    (none when no run succeeded)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    (none when no run succeeded). Figures of :mod:`hil.report.figures` (fixed layout, no
+    pyplot)."""
     report = json.loads((sweep_dir / "sweep.json").read_text(encoding="utf-8"))
     rows = read_sweep(sweep_dir / "sweep.csv")
     ok = [r for r in rows if not r["error"]]
@@ -36,18 +33,22 @@ def plot_sweep(sweep_dir: Path) -> list[Path]:
         return []
     written = []
 
-    fig, axes = plt.subplots(1, len(ERRORS), figsize=(10, 4))
+    # room above for the suptitle, and between the two for the right one's y label
+    fig = figure(10, 4, {**MARGINS, "top": 0.5, "right": 0.3}, wspace=0.3)
+    axes = fig.subplots(1, len(ERRORS))
     for ax, (column, label) in zip(axes, ERRORS, strict=True):
         values = _mm(ok, column)
         ax.hist(values, bins="auto", color="C0", alpha=0.8)
         ax.set(xlabel=label, ylabel="runs")
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{report['scenario']}: {len(ok)} runs ({len(rows) - len(ok)} failed)")
-    written.append(_save(fig, sweep_dir / "hist_rms_error.png"))
+    written.append(save(fig, sweep_dir / "hist_rms_error.png"))
 
     for axis in report["axes"]:
         key = axis["key"]
-        fig, axes = plt.subplots(len(ERRORS), 1, figsize=(8, 7), sharex=True)
+        # room below for grid labels of two lines (a value and its failed runs)
+        fig = figure(8, 7, {**MARGINS, "bottom": 0.8})
+        axes = fig.subplots(len(ERRORS), 1, sharex=True)
         for ax, (column, label) in zip(axes, ERRORS, strict=True):
             if axis["kind"] == "grid":
                 _boxes(ax, rows, key, axis["values"], column)
@@ -59,7 +60,7 @@ def plot_sweep(sweep_dir: Path) -> list[Path]:
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel(key)
         axes[0].set_title(f"{report['scenario']}: error against {key}")
-        written.append(_save(fig, sweep_dir / f"vs_{key}.png"))
+        written.append(save(fig, sweep_dir / f"vs_{key}.png"))
     return written
 
 
@@ -81,12 +82,3 @@ def _boxes(ax, rows: list[dict[str, str]], key: str, values: list[str], column: 
 def _mm(rows: list[dict[str, str]], column: str) -> list[float]:
     """The defined values of ``column`` [m] in mm."""
     return [float(r[column]) * 1e3 for r in rows if r[column]]
-
-
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
