@@ -38,7 +38,8 @@ class RobotBody:
     Attributes
     ----------
     client : int
-        The PyBullet physics client (one per plant); the owner disconnects it.
+        The PyBullet physics client (one per world); its owner disconnects it (a plant gives it
+        to :mod:`hil.world.world_pool`, which keeps it for the next plant or disconnects it).
     body : int
         The robot's multibody id.
     wheels : tuple (2,) of int
