@@ -43,6 +43,20 @@ def test_run_refuses_a_directory_with_a_previous_run_and_force_replaces_it(tmp_p
     assert json.loads((out / "summary.json").read_text())["duration"] == 0.5
 
 
+def test_a_run_that_cannot_start_leaves_nothing_and_the_retry_needs_no_force(tmp_path):
+    out = tmp_path / "run"
+    unplannable = ["--set", "reference.plan.start_speed=5"]  # more than v_max: no reference
+    short = ["run", "--duration", "0.5", "--quiet", "--no-plots"]
+    _one_line_error(hil(*short, *unplannable, "--out", str(out)), "start speed 5 m/s")
+    assert list(out.iterdir()) == []  # no scenario.toml, no empty frames.blf
+    retry = hil(*short, "--out", str(out))
+    assert retry.returncode == 0, retry.stderr
+    assert (out / "summary.json").is_file()
+    # a default directory made for the failed run is gone with it
+    _one_line_error(hil(*short, *unplannable, cwd=tmp_path), "start speed 5 m/s")
+    assert list((tmp_path / "runs").iterdir()) == []
+
+
 def test_force_does_not_empty_a_directory_hil_did_not_write(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     result = hil("run", "paper-fig4", "--duration", "0.5", "--out", str(tmp_path), "--force")

@@ -13,6 +13,8 @@ import argparse
 import shutil
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +37,19 @@ def run_directory(requested: Path | None, stem: str, force: bool, prog: str) -> 
         return fresh_directory(Path("runs"), stem, time.strftime("%Y%m%d-%H%M%S"))
     claim_directory(requested, force, prog)
     return requested
+
+
+@contextmanager
+def dropped_if_left_empty(path: Path, made_here: bool) -> Iterator[None]:
+    """On an exception in the block, remove run directory ``path`` when it was made for this run
+    (``made_here``: a default ``runs/...`` one; a ``--out`` one stays) and is empty (the run
+    failed before it wrote anything it keeps)."""
+    try:
+        yield
+    except BaseException:
+        if made_here and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        raise
 
 
 def fresh_directory(parent: Path, stem: str, stamp: str) -> Path:

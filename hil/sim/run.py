@@ -83,16 +83,20 @@ def run_node(
     ``hooks`` are called before the clock starts and after each tracker tick (a lockstep run
     has none).
 
-    The frame log and the trace are flushed and closed however the run ends, and the summary
-    of what ran is written on every exit path: on Ctrl-C (KeyboardInterrupt, ``interrupted``)
-    and on an exception before or during the loop (a bus lost, say: ``error``, the exception
-    on one line); then the interrupt or the exception goes on.
+    The frame log and the trace are flushed and closed however the run ends, and once the node
+    is built the summary of what ran is written on every exit path: on Ctrl-C
+    (KeyboardInterrupt, ``interrupted``) and on an exception before or during the loop (a bus
+    lost, say: ``error``, the exception on one line); then the interrupt or the exception goes
+    on. A node that cannot be built (a reference that cannot be planned, a log format whose
+    package is missing) leaves no file behind: what it wrote is removed and the exception goes
+    on.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
+    frames_path = frames_path or out_dir / f"frames.{scenario.log.frames}"
+    kept = {*out_dir.iterdir(), *([frames_path] if frames_path.exists() else [])}
     (out_dir / SCENARIO_FILE).write_text(scenario.to_toml(), encoding="utf-8")
     clock = clock or SimClock()
     duration = scenario.run.duration if duration is None else duration
-    frames_path = frames_path or out_dir / f"frames.{scenario.log.frames}"
     wall_start = time.perf_counter()
     interrupted = started = False
     failure: Exception | None = None
@@ -100,9 +104,14 @@ def run_node(
         # a real-time log is flushed every FLUSH_INTERVAL, so a crash loses at most that much
         # of it; a lockstep log is not, so that its bytes never depend on the wall clock
         flush = FLUSH_INTERVAL if clock.realtime else None
-        node = build_node(scenario, roles, open_bus, stack, frames_path, channel_name, flush)
-        view = _open_view(scenario, node, out_dir, views, stack, clock.realtime)
-        tasks, trace = _tasks_and_trace(node, out_dir, stack, view)
+        try:
+            node = build_node(scenario, roles, open_bus, stack, frames_path, channel_name, flush)
+            view = _open_view(scenario, node, out_dir, views, stack, clock.realtime)
+            tasks, trace = _tasks_and_trace(node, out_dir, stack, view)
+        except BaseException:  # nothing ran (a reference that cannot be planned, say)
+            stack.close()
+            _remove_new_files(out_dir, frames_path, kept)
+            raise
         if hooks is not None:
             tasks = _watched(tasks, node, hooks, clock)
         scheduler = Scheduler(clock, tasks)
@@ -130,6 +139,14 @@ def run_node(
     if failure is not None:
         raise failure
     return summary
+
+
+def _remove_new_files(out_dir: Path, frames_path: Path, kept: set[Path]) -> None:
+    """Remove what a run that never started wrote: the files in ``out_dir`` and
+    ``frames_path``, except those of ``kept`` (there before it)."""
+    for path in {*out_dir.iterdir(), frames_path} - kept:
+        if path.is_file():
+            path.unlink()
 
 
 def _wind_down(node: Node, now: float | None) -> BusError | None:

@@ -39,7 +39,12 @@ from hil.cli.options import (
     scenario_overrides,
     warn_ignored,
 )
-from hil.cli.outputs import add_force_option, new_log_file, run_directory
+from hil.cli.outputs import (
+    add_force_option,
+    dropped_if_left_empty,
+    new_log_file,
+    run_directory,
+)
 
 if TYPE_CHECKING:
     from hil.scenario.sections import Scenario
@@ -120,25 +125,26 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     hooks = _hooks(args, scenario, lambda: open_bus(interface, channel, bitrate))
     clock = WallClock()
     live = open_live(f"node {args.role}", args.live)
-    try:
-        summary = run_node(scenario, (args.role,), out, lambda: open_bus(interface, channel,
-                           bitrate), clock=clock, channel_name=channel, frames_path=log,
-                           hooks=hooks, views=[] if live is None else [live])  # fmt: skip
-        code = 0
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli.main)
-        summary, code = None, 130
-    except StartTimeoutError as exc:  # no tracker came (the summary is written)
-        print(f"hil node sim: waited {hooks.handshake_time():.1f} s for the tracker in vain: "
-              f"{exc} on {interface} {channel}; start hil node tracker on this bus, or give "
-              f"--wait 0 to start alone; outputs in {out}", file=sys.stderr)  # fmt: skip
-        return 1
-    except BusError as exc:  # the bus failed under the node (hil.can.bus.GuardedBus)
-        raise BusError(
-            f"{exc}; the frame log so far is closed and the summary written, outputs in {out}"
-        ) from None
-    finally:
-        if live is not None:
-            live.close()
+    with dropped_if_left_empty(out, args.out is None):
+        try:
+            summary = run_node(scenario, (args.role,), out, lambda: open_bus(interface, channel,
+                               bitrate), clock=clock, channel_name=channel, frames_path=log,
+                               hooks=hooks, views=[] if live is None else [live])  # fmt: skip
+            code = 0
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli.main)
+            summary, code = None, 130
+        except StartTimeoutError as exc:  # no tracker came (the summary is written)
+            print(f"hil node sim: waited {hooks.handshake_time():.1f} s for the tracker in vain: "
+                  f"{exc} on {interface} {channel}; start hil node tracker on this bus, or give "
+                  f"--wait 0 to start alone; outputs in {out}", file=sys.stderr)  # fmt: skip
+            return 1
+        except BusError as exc:  # the bus failed under the node (hil.can.bus.GuardedBus)
+            raise BusError(
+                f"{exc}; the frame log so far is closed and the summary written, outputs in {out}"
+            ) from None
+        finally:
+            if live is not None:
+                live.close()
     if not (out / "summary.json").exists():
         print(f"hil node {args.role}: stopped before it started", file=sys.stderr)
         return 130

@@ -27,7 +27,7 @@ from hil.cli.options import (
     scenario_overrides,
     warn_ignored,
 )
-from hil.cli.outputs import add_force_option, run_directory
+from hil.cli.outputs import add_force_option, dropped_if_left_empty, run_directory
 
 if TYPE_CHECKING:
     from hil.report.plot_workers import PlotWorkers
@@ -92,7 +92,7 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
     _announce_a_long_run(scenario, args.realtime, args.quiet)
     bar = ProgressBar(scenario.run.duration, f"hil run {scenario.name}",
                       enabled=False if args.quiet else None)  # fmt: skip
-    with contextlib.ExitStack() as stack:
+    with dropped_if_left_empty(out, args.out is None), contextlib.ExitStack() as stack:
         live = open_live("run", args.live)
         views = [] if live is None else [stack.enter_context(live)]
         with bar:
