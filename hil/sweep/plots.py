@@ -26,6 +26,8 @@ def plot_sweep(sweep_dir: Path) -> list[Path]:
     """Write the plots of the sweep in ``sweep_dir`` next to its ``sweep.csv``; return their paths
     (none when no run succeeded). Figures of :mod:`hil.report.figures` (fixed layout, no
     pyplot)."""
+    from matplotlib.ticker import MaxNLocator
+
     report = json.loads((sweep_dir / "sweep.json").read_text(encoding="utf-8"))
     rows = read_sweep(sweep_dir / "sweep.csv")
     ok = [r for r in rows if not r["error"]]
@@ -38,7 +40,8 @@ def plot_sweep(sweep_dir: Path) -> list[Path]:
     axes = fig.subplots(1, len(ERRORS))
     for ax, (column, label) in zip(axes, ERRORS, strict=True):
         values = _mm(ok, column)
-        ax.hist(values, bins="auto", color="C0", alpha=0.8)
+        ax.hist(values, bins="auto", color="C0", alpha=0.8, edgecolor="white", linewidth=0.8)
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of runs
         ax.set(xlabel=label, ylabel="runs")
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{report['scenario']}: {len(ok)} runs ({len(rows) - len(ok)} failed)")
