@@ -155,3 +155,13 @@ def test_no_plots_writes_everything_but_the_plots(tmp_path):
     assert not list(tmp_path.glob("*.png"))
     for name in OUTPUTS[:3]:
         assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_every_commands_help_is_plain_text():
+    from hil.cli.main import build_parser, command_modules
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if a.dest == "command")
+    for name in command_modules():
+        text = subparsers.choices[name].format_help()
+        assert "``" not in text, f"hil {name} --help shows reStructuredText: {text[:200]}"

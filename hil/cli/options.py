@@ -20,6 +20,12 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def description(doc: str | None) -> str:
+    """The first paragraph of a command module's docstring as ``--help`` shows it: plain text
+    (reStructuredText's ````literal```` marks dropped)."""
+    return (doc or "").split("\n\n")[0].replace("``", "")
+
+
 def checked(kind: type, ok: Callable[[Any], bool], what: str) -> Callable[[str], Any]:
     """An argparse type: ``kind(text)`` when ``ok`` of it, else a one-line error naming ``what``."""
 

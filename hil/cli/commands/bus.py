@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hil.cli.options import checked
+from hil.cli.options import checked, description
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "bus", help="serve a CAN bus to other processes (python-can-remote)",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )  # fmt: skip
     actions = p.add_subparsers(dest="action", metavar="ACTION", required=True)
     serve = actions.add_parser("serve", help="serve a virtual channel over websockets")

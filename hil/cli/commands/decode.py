@@ -18,7 +18,13 @@ import os
 import sys
 from pathlib import Path
 
-from hil.cli.options import add_log_scenario_options, log_scenario, output_path, warning_printer
+from hil.cli.options import (
+    add_log_scenario_options,
+    description,
+    log_scenario,
+    output_path,
+    warning_printer,
+)
 
 LOG_HELP = "a frame log, in any format python-can reads by suffix (.blf, .asc, .log, .csv, ...)"
 
@@ -27,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "decode",
         help="print or write as CSV every frame's signals, decoded with the DBC",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     add_signals_option(p, required=False)

@@ -11,13 +11,19 @@ import argparse
 import sys
 from pathlib import Path
 
-from hil.cli.options import add_log_scenario_options, log_scenario, output_path, warning_printer
+from hil.cli.options import (
+    add_log_scenario_options,
+    description,
+    log_scenario,
+    output_path,
+    warning_printer,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "export", help="convert a run directory for other tools (mcap: Foxglove, PlotJuggler)",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )  # fmt: skip
     p.add_argument("format", choices=["mcap"], help="the file format")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a directory hil run wrote")

@@ -34,6 +34,7 @@ from hil.cli.options import (
     add_plan_cache_option,
     add_scenario_argument,
     checked,
+    description,
     open_live,
     output_path,
     scenario_overrides,
@@ -66,7 +67,7 @@ _SECONDS = checked(float, lambda v: math.isfinite(v) and v >= 0.0, "a time >= 0 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "node", help="run the tracker or the simulated robot in real time on a CAN interface",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )  # fmt: skip
     p.add_argument("role", choices=("tracker", "sim"), help="which part of the robot to run")
     add_scenario_argument(p)

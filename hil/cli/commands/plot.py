@@ -13,14 +13,20 @@ import argparse
 from pathlib import Path
 
 from hil.cli.commands.decode import LOG_HELP, add_signals_option, signal_patterns
-from hil.cli.options import add_log_scenario_options, figure_path, log_scenario, warning_printer
+from hil.cli.options import (
+    add_log_scenario_options,
+    description,
+    figure_path,
+    log_scenario,
+    warning_printer,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "plot",
         help="plot signals of a frame log over time (PNG)",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     add_signals_option(p, required=True)

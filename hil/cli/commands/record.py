@@ -27,7 +27,13 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hil.cli.options import POSITIVE_SECONDS, add_bus_options, add_overrides, output_path
+from hil.cli.options import (
+    POSITIVE_SECONDS,
+    add_bus_options,
+    add_overrides,
+    description,
+    output_path,
+)
 from hil.cli.outputs import add_force_option, new_log_file
 
 if TYPE_CHECKING:
@@ -50,8 +56,8 @@ def _channel_name(text: str) -> str:
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "record",
-        help="record a live bus into a frame log (.blf, .asc, .log, .csv)",
-        description=__doc__.split("\n\n")[0],
+        help="record a live bus into a frame log (.blf, .asc, .log, .csv, .mf4)",
+        description=description(__doc__),
     )
     p.add_argument(
         "out",

@@ -24,6 +24,7 @@ from hil.cli.options import (
     add_bus_options,
     add_log_scenario_options,
     checked,
+    description,
     log_scenario,
     warning_printer,
 )
@@ -42,7 +43,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "replay",
         help="replay a frame log onto a bus, or into a fresh ECU and compare its output",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )
     p.add_argument("log", type=Path, metavar="LOG", help=LOG_HELP)
     how = p.add_mutually_exclusive_group(required=True)

@@ -22,6 +22,7 @@ from hil.cli.options import (
     add_plan_cache_option,
     add_run_options,
     add_scenario_argument,
+    description,
     open_live,
     output_path,
     scenario_overrides,
@@ -43,7 +44,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "run",
         help="run a scenario in lockstep (default: the built-in 'default')",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )
     add_scenario_argument(p)
     p.add_argument("--out", type=output_path, metavar="DIR", help="output directory")

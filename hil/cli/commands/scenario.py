@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from hil.cli.options import add_overrides
+from hil.cli.options import add_overrides, description
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "scenario", help="list the built-in scenarios or print one as TOML", description=__doc__
+        "scenario",
+        help="list the built-in scenarios or print one as TOML",
+        description=description(__doc__),
     )
     actions = p.add_subparsers(dest="action", metavar="ACTION", required=True)
     actions.add_parser("list", help="the built-in scenarios, one a line").set_defaults(
@@ -27,8 +29,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def list_scenarios(args: argparse.Namespace) -> int:
     from hil.scenario.builtin import descriptions
 
-    for name, description in descriptions().items():
-        print(f"{name:12s} {description}")
+    for name, text in descriptions().items():
+        print(f"{name:12s} {text}")
     return 0
 
 

@@ -24,6 +24,7 @@ from hil.cli.options import (
     add_plan_cache_option,
     add_run_options,
     add_scenario_argument,
+    description,
     output_path,
     scenario_overrides,
 )
@@ -34,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "sweep",
         help="many lockstep runs over seeds and parameter grids, in parallel",
-        description=__doc__.split("\n\n")[0],
+        description=description(__doc__),
     )
     add_scenario_argument(p, default=None)
     p.add_argument("--runs", type=int, default=1, metavar="N",
