@@ -122,3 +122,13 @@ def test_an_unknown_format_is_one_line_naming_the_suffix(tmp_path, command):
     name, *rest = command
     error = _one_error_line(_hil(name, str(log), *rest, cwd=tmp_path))
     assert "unknown log format '.txt', expected one of .asc, .blf" in error
+
+
+@pytest.mark.parametrize("command", [["decode"], ["plot", "--signals", "*"],
+                                     ["replay", "--into", "tracker"]])  # fmt: skip
+def test_a_run_directory_for_a_log_is_one_line_naming_its_logs(tmp_path, command):
+    (tmp_path / "frames.blf").write_bytes(b"")
+    name, *rest = command
+    error = _one_error_line(_hil(name, str(tmp_path), *rest, cwd=tmp_path))
+    assert error.endswith(f"{tmp_path}: is a directory (it holds frames.blf), expected a frame "
+                          "log file")  # fmt: skip

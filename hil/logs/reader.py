@@ -73,6 +73,10 @@ def check_format(path: str | Path) -> str:
         package that is not installed (asammdf for ``.mf4``).
     """
     path = Path(path)
+    if path.is_dir():
+        logs = sorted(p.name for p in path.glob("frames.*"))
+        inside = f" (it holds {', '.join(logs)})" if logs else ""
+        raise LogFormatError(f"{path}: is a directory{inside}, expected a frame log file")
     suffix, _ = _suffixes(path)
     if suffix not in READERS:
         known = ", ".join(sorted(READERS))
