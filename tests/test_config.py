@@ -97,7 +97,7 @@ def test_overrides_parse_toml_values_and_bare_words():
 @pytest.mark.parametrize(
     ("item", "message"),
     [
-        ("inner.rat_hz=3", r"unknown key 'inner.rat_hz' \(did you mean 'rate_hz'\?\)"),
+        ("inner.rat_hz=3", r"unknown key 'inner.rat_hz' \(did you mean 'inner.rate_hz'\?\)"),
         ("seed", "expected KEY=VALUE"),
         ("seed.x=1", "'seed' is not a table"),
     ],

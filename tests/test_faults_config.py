@@ -82,7 +82,7 @@ def test_per_message_entries_override_the_messages_they_name():
     [
         ("faults.drop=1.5", r"faults.drop must be in \[0, 1\], got 1.5"),
         ("faults.jitter_ms=-2", r"faults.jitter_ms must be >= 0 ms, got -2"),
-        ("faults.dorp=0.1", r"unknown key 'faults.dorp' \(did you mean 'drop'\?\)"),
+        ("faults.dorp=0.1", r"unknown key 'faults.dorp' \(did you mean 'faults.drop'\?\)"),
         (
             'faults.messages=["WheelSpeedCmnd"]',
             r"faults.messages: unknown message 'WheelSpeedCmnd' \(did you mean 'WheelSpeedCmd'\?\)",

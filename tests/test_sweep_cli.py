@@ -18,7 +18,7 @@ from hil.sweep.report import read_sweep
     ("argv", "message"),
     [
         (["paper-fig5"], "unknown scenario 'paper-fig5' (did you mean 'paper-fig4'?)"),
-        (["paper-fig4", "--vary", "controller.zet=1,2"], "(did you mean 'zeta'?)"),
+        (["paper-fig4", "--vary", "controller.zet=1,2"], "(did you mean 'controller.zeta'?)"),
         (["paper-fig4", "--vary", "controller.zeta=0.9:0.1"], "A:B needs A < B"),
         (["paper-fig4", "--runs", "0"], "--runs must be >= 1 run per grid point, got 0"),
         (["paper-fig4", "--workers", "0"], "--workers must be >= 1 process, got 0"),

@@ -259,7 +259,7 @@ def _check_key(cls: type, parts: list[str]) -> None:
         hints = _hints(node, False)
         if part not in hints:
             where = ".".join(parts[:i])
-            hint = did_you_mean(part, hints)
+            hint = did_you_mean(_join(where, part), [_join(where, key) for key in hints])
             raise ScenarioError(f"--set: unknown key {_join(where, part)!r}{hint}")
         hint = _strip_optional(hints[part])
         if i < len(parts) - 1:
