@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hil.cli.options import (
@@ -93,14 +94,18 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
     _announce_a_long_run(scenario, args.realtime, args.quiet)
     bar = ProgressBar(scenario.run.duration, f"hil run {scenario.name}",
                       enabled=False if args.quiet else None)  # fmt: skip
-    with dropped_if_left_empty(out, args.out is None), contextlib.ExitStack() as stack:
-        live = open_live("run", args.live)
-        views = [] if live is None else [stack.enter_context(live)]
-        with bar:
-            clock = WallClock() if args.realtime else SimClock()
-            summary = run_lockstep(scenario, out, on_progress=bar.update,
-                                   plots=painter is not None, clock=clock, views=views,
-                                   painter=painter)  # fmt: skip
+    try:
+        with dropped_if_left_empty(out, args.out is None), contextlib.ExitStack() as stack:
+            live = open_live("run", args.live)
+            views = [] if live is None else [stack.enter_context(live)]
+            with bar:
+                clock = WallClock() if args.realtime else SimClock()
+                summary = run_lockstep(scenario, out, on_progress=bar.update,
+                                       plots=painter is not None, clock=clock, views=views,
+                                       painter=painter)  # fmt: skip
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli.main)
+        print(f"hil run: interrupted {_reached(out, scenario.run.duration)}", file=sys.stderr)
+        return 130
     tracking = summary.tracking
     if tracking is None:
         print(
@@ -121,6 +126,17 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
             file=sys.stdout,
         )
     return 0
+
+
+def _reached(out: Path, duration: float) -> str:
+    """Where an interrupted run got to, from its summary (none: it had not started)."""
+    from hil.sim.summary import RunSummary
+
+    path = out / "summary.json"
+    if not path.is_file():
+        return "before the run started"
+    reached = RunSummary.read(path).duration
+    return f"at t = {reached:.2f} s of {duration:g} s; what ran is in {out} (no plots)"
 
 
 #: [s] a run expected to take longer than this says so before it starts.
