@@ -28,6 +28,7 @@ LEGEND_ROWS = 12
 SUBPLOT_HEIGHT = 1.9
 """Least height of a subplot [in]."""
 _ENTRY_HEIGHT = 0.19  # height of one legend entry at fontsize "small" [in]
+_LINE_STYLES = ("-", "--", ":", "-.")  # per ten lines of a subplot, with the colour cycle
 _AXES_WIDTH = 8.0  # [in]
 _COLUMN_WIDTH = 2.9  # width of one legend column [in]
 
@@ -110,9 +111,11 @@ def figure(
         gridspec_kw={"height_ratios": heights}, layout="constrained",
     )  # fmt: skip
     for ax, (unit, keys), (ncol, _) in zip(axes[:, 0], groups.items(), layout, strict=True):
-        for key in keys:
+        for i, key in enumerate(keys):
             t, v = series[key]
-            ax.step(t, v, where="post", lw=1, label=key)
+            # the 10 colours of the cycle, then again dashed, dotted...: no two lines alike
+            style = _LINE_STYLES[i // 10 % len(_LINE_STYLES)]
+            ax.step(t, v, where="post", lw=1, ls=style, label=key)
             ax.plot(t, v, ".", ms=2, color=ax.lines[-1].get_color())
         ax.set_ylabel(f"[{unit}]" if unit else "(no unit)")
         ax.grid(True, alpha=0.3)
