@@ -71,6 +71,9 @@ def test_every_signal_gets_a_readable_subplot_per_unit_with_its_legend_beside_it
         # the 21 dimensionless signals: a legend of two columns, a subplot as tall as it
         (bare,) = [ax for ax in axes if ax.get_ylabel() == "(no unit)"]
         assert len(bare.lines) == 2 * 21 and bare.get_legend()._ncols == 2
+        # and no two of its 21 signals are drawn alike (the colour cycle has 10 colours)
+        styles = {(line.get_color(), line.get_linestyle()) for line in bare.lines[::2]}
+        assert len(styles) == 21
         assert bare.get_window_extent().height > min(a.get_window_extent().height for a in axes)
     finally:
         plt.close(fig)
