@@ -100,6 +100,10 @@ def test_overrides_parse_toml_values_and_bare_words():
         ("inner.rat_hz=3", r"unknown key 'inner.rat_hz' \(did you mean 'inner.rate_hz'\?\)"),
         ("seed", "expected KEY=VALUE"),
         ("seed.x=1", "'seed' is not a table"),
+        # no bare word opens with [ { or a quote: an unclosed one is a TOML error, not a string
+        ("inner.pose=[1,2", r"inner.pose: '\[1,2' is not a valid TOML value \(Unclosed array\)"),
+        ("inner.kind={a=1", r"inner.kind: '\{a=1' is not a valid TOML value"),
+        ('inner.kind="ukf', "is not a valid TOML value \\(Unterminated string\\)"),
     ],
 )
 def test_bad_overrides_are_named(item, message):

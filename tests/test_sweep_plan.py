@@ -74,7 +74,10 @@ def test_grid_values_are_valid_overrides_of_their_key():
     [
         ("controller.zeta", "expected KEY="),
         ("=0.5", "expected KEY="),
-        ("controller.zet=0.5,0.7", r"unknown key 'controller.zet' \(did you mean 'zeta'\?\)"),
+        (
+            "controller.zet=0.5,0.7",
+            r"unknown key 'controller.zet' \(did you mean 'controller.zeta'\?\)",
+        ),
         ("controller.zeta=", "empty value"),
         ("controller.zeta=0.5,,0.7", "empty value"),
         ("controller.zeta=0.8:0.2", "A < B, got 0.8 >= 0.2"),

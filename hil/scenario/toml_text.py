@@ -59,12 +59,18 @@ def parse_value(text: str) -> Any:
     Raises
     ------
     ScenarioError
-        The value is nested deeper than :data:`MAX_DEPTH` (the message does not name the key:
-        callers prefix it).
+        The value is nested deeper than :data:`MAX_DEPTH`, or it opens an array, a table or a
+        quoted string (``[``, ``{``, a quote: no bare word) and is not valid TOML (the message
+        does not name the key: callers prefix it).
     """
     try:
         value = tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except tomllib.TOMLDecodeError as exc:
+        if text[:1] in ("[", "{", '"', "'"):
+            reason = str(exc).split(" (at ", 1)[0]
+            raise ScenarioError(
+                f'{text!r} is not a valid TOML value ({reason}), e.g. [0.5, 0.3, 1.57] or "text"'
+            ) from None
         return text
     except RecursionError:
         raise ScenarioError(_too_deep()) from None
