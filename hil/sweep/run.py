@@ -75,26 +75,26 @@ def run_one(scenario: str, overrides: list[str], run_dir: str, keep: str = "fail
     docstring). Exceptions propagate to the caller's future; a kept failed run has the
     traceback in ``error.txt``.
     """
+    from hil.scenario.loader import load_scenario
+    from hil.sim.run import SCENARIO_FILE, run_lockstep
+
     if keep == "none":
         with tempfile.TemporaryDirectory(prefix="hil-sweep-") as tmp:
-            return _lockstep(scenario, overrides, Path(tmp))
+            return run_lockstep(load_scenario(scenario, overrides), Path(tmp), plots=False)
     out = Path(run_dir)
     out.mkdir(parents=True, exist_ok=True)
+    loaded = None
     try:
-        summary = _lockstep(scenario, overrides, out)
+        loaded = load_scenario(scenario, overrides)
+        summary = run_lockstep(loaded, out, plots=False)
     except Exception:
+        if loaded is not None:  # to repeat it by, also when it never started (and wrote none)
+            (out / SCENARIO_FILE).write_text(loaded.to_toml(), encoding="utf-8")
         (out / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
         raise
     if keep == "failed":
         shutil.rmtree(out)
     return summary
-
-
-def _lockstep(scenario: str, overrides: list[str], out: Path) -> RunSummary:
-    from hil.scenario.loader import load_scenario
-    from hil.sim.run import run_lockstep
-
-    return run_lockstep(load_scenario(scenario, overrides), out, plots=False)
 
 
 def run_sweep(
