@@ -11,8 +11,9 @@ Prints (best of ``--repeats`` interleaved runs):
 2. the full loop of that scenario (``default``): the wall time of
    ``run_lockstep(..., plots=False)`` end to end (building the node - the reference included,
    taken from the plan cache as a repeated run does; shown apart: planning it, and taking it
-   from the cache, which the benchmark keeps in a temporary directory of its own -, the run, the
-   summary and its metrics), and of the scheduler loop
+   from the cache, which the benchmark keeps in a temporary directory of its own; the PyBullet
+   world built anew, as in one ``hil run`` -, the run, the summary and its metrics), and of the
+   scheduler loop
    alone (node already built), in wall and CPU time (the process's, less disturbed by other
    work on a shared machine); ratios to both floors and real-time factors;
 3. the same for the ideal-plant scenario ``paper-fig4``, and for each ``--ideal-variant``
@@ -48,6 +49,7 @@ from hil.sim.clock import SimClock
 from hil.sim.node import ROLES, build_node
 from hil.sim.run import run_lockstep, trace_rows
 from hil.sim.scheduler import PeriodicTask, Scheduler
+from hil.world import world_pool
 from hil.world.physics_floor import physics_floor
 from hil.world.plant import Plant
 
@@ -84,7 +86,10 @@ def reference_time(scenario: Scenario, cached: bool) -> float:
 
 
 def end_to_end(scenario: Scenario, directory: Path) -> float:
-    """Wall time [s] of ``run_lockstep`` without plots."""
+    """Wall time [s] of ``run_lockstep`` without plots, its PyBullet world built anew (as in
+    one ``hil run``; not the settled world an earlier run of this process left in
+    :mod:`hil.world.world_pool`)."""
+    world_pool.clear()
     start = time.perf_counter()
     run_lockstep(scenario, directory / uuid.uuid4().hex, plots=False)
     return time.perf_counter() - start
