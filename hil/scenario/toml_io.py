@@ -10,6 +10,7 @@ writes any such tree back as TOML, every key included, so a printed scenario can
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import enum
 import functools
 import math
@@ -107,7 +108,8 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], cls: type | None
     """Apply ``KEY=VALUE`` overrides to the raw mapping ``data`` in place.
 
     ``VALUE`` is parsed as a TOML value (``20``, ``[0.5, 0.3, 1.57]``, ``true``, ``"text"``); a
-    value that is not valid TOML is taken as a string, so ``controller.kind=pure_pursuit`` works.
+    bare word that is not valid TOML is taken as a string, so ``controller.kind=pure_pursuit``
+    works (one that opens ``[``, ``{`` or a quote and is not valid TOML is an error).
     When ``cls`` is given, keys are checked against it first, so a typo is reported with a
     suggestion even when the table does not exist in ``data`` yet.
     """
@@ -138,7 +140,8 @@ def parse_value(text: str) -> Any:
     Raises
     ------
     ScenarioError
-        The value is nested too deep (:data:`hil.scenario.toml_text.MAX_DEPTH`).
+        The value is nested too deep (:data:`hil.scenario.toml_text.MAX_DEPTH`), or it opens
+        an array, a table or a quoted string and is not valid TOML.
     """
     return toml_text.parse_value(text)
 
@@ -259,7 +262,8 @@ def _check_key(cls: type, parts: list[str]) -> None:
         hints = _hints(node, False)
         if part not in hints:
             where = ".".join(parts[:i])
-            hint = did_you_mean(_join(where, part), [_join(where, key) for key in hints])
+            close = difflib.get_close_matches(part, list(hints), n=1)
+            hint = f" (did you mean {_join(where, close[0])!r}?)" if close else ""
             raise ScenarioError(f"--set: unknown key {_join(where, part)!r}{hint}")
         hint = _strip_optional(hints[part])
         if i < len(parts) - 1:
