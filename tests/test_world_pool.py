@@ -73,9 +73,12 @@ def test_a_world_is_reused_only_for_the_same_parameters():
     for change in changes:
         with plant_of(**change) as plant:
             assert plant._client != first
-    # the pose differs from POSE by the sign of a zero, which PyBullet may see: not the same
-    with plant_of(pose=(0.3, -0.2, -0.0)) as a, plant_of(pose=(0.3, -0.2, 0.0)) as b:
-        assert a._client != b._client
+    # two poses that differ by the sign of a zero, which PyBullet may see: not the same
+    with plant_of(pose=(0.3, -0.2, -0.0)) as a:
+        negative = a._client
+    with plant_of(pose=(0.3, -0.2, 0.0)) as b:
+        assert b._client != negative
+    assert world_pool.idle_clients() >= {negative, b._client}
 
 
 def test_at_most_keep_worlds_are_kept_the_most_recent():

@@ -14,6 +14,7 @@ released; an older one is disconnected.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 
 from hil.world.bullet import pybullet as p
@@ -28,6 +29,8 @@ KEEP = 2
 _idle: OrderedDict[str, tuple[RobotBody, int]] = OrderedDict()
 # client -> (key, snapshot) of every world handed out by acquire and not yet released
 _lent: dict[int, tuple[str, int]] = {}
+# the two maps change together (a Dask worker runs its runs in threads)
+_lock = threading.Lock()
 
 
 def acquire(
@@ -38,15 +41,18 @@ def acquire(
 ) -> RobotBody:
     """A settled world of these parameters (see :func:`~hil.world.robot_body.create_world`):
     a released one restored to its snapshot, else one built anew. Give it back with
-    :func:`release` or disconnect it."""
+    :func:`release`, or :func:`discard` it."""
     key = repr((params, float(dt), tuple(initial_pose), slip_patch))
-    if key in _idle:
-        world, state = _idle.pop(key)
+    with _lock:
+        kept = _idle.pop(key, None)
+    if kept is not None:
+        world, state = kept
         p.restoreState(stateId=state, physicsClientId=world.client)
     else:
         world = create_world(params, dt, initial_pose, slip_patch)
         state = p.saveState(physicsClientId=world.client)
-    _lent[world.client] = (key, state)
+    with _lock:
+        _lent[world.client] = (key, state)
     return world
 
 
@@ -54,30 +60,35 @@ def release(world: RobotBody) -> None:
     """Keep ``world`` (from :func:`acquire`) for the next plant of its parameters; it is
     disconnected when another idle world of the same parameters is kept already, or when it
     is the oldest of more than :data:`KEEP`."""
-    key, state = _lent.pop(world.client)
-    if key in _idle:
-        p.disconnect(physicsClientId=world.client)
-        return
-    _idle[key] = (world, state)
-    while len(_idle) > KEEP:
-        _, (oldest, _) = _idle.popitem(last=False)
-        p.disconnect(physicsClientId=oldest.client)
+    with _lock:
+        key, state = _lent.pop(world.client)
+        unwanted = [world] if key in _idle else []
+        if not unwanted:
+            _idle[key] = (world, state)
+            while len(_idle) > KEEP:
+                unwanted.append(_idle.popitem(last=False)[1][0])
+    for gone in unwanted:
+        p.disconnect(physicsClientId=gone.client)
 
 
 def discard(world: RobotBody) -> None:
     """Disconnect ``world`` (from :func:`acquire`) rather than keep it: its state is not the
     end of a whole step (a step was interrupted)."""
-    _lent.pop(world.client, None)
+    with _lock:
+        _lent.pop(world.client, None)
     p.disconnect(physicsClientId=world.client)
 
 
 def idle_clients() -> set[int]:
     """The physics clients of the worlds kept."""
-    return {world.client for world, _ in _idle.values()}
+    with _lock:
+        return {world.client for world, _ in _idle.values()}
 
 
 def clear() -> None:
     """Disconnect every world kept."""
-    while _idle:
-        _, (world, _) = _idle.popitem()
+    with _lock:
+        kept = [world for world, _ in _idle.values()]
+        _idle.clear()
+    for world in kept:
         p.disconnect(physicsClientId=world.client)
