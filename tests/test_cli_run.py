@@ -96,7 +96,7 @@ def test_ctrl_c_or_sigterm_exit_130_with_the_log_closed_and_the_summary_written(
     assert summary["interrupted"] is True and 0.0 < summary["duration"] < 600.0
     assert proc.returncode == 130 and err == (
         f"hil run: interrupted at t = {summary['duration']:.2f} s of 600 s; what ran is in "
-        f"{tmp_path} (no plots)\n"
+        f"{tmp_path}\n"
     )
     # the log ends with its footer and every frame reads back, up to the time reached
     assert log.read_text().rstrip().endswith("End TriggerBlock")

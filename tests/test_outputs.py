@@ -134,3 +134,34 @@ def test_record_refuses_a_log_whose_directory_does_not_exist(tmp_path, name):
     result = hil("record", str(missing / name), "--interface", "virtual", "--duration", "0.2")
     _one_line_error(result, f"no such directory '{missing}'")
     assert not missing.exists()
+
+
+def test_a_node_stopped_before_it_started_leaves_no_default_directory(tmp_path, monkeypatch):
+    import hil.sim.run
+    from hil.cli.main import main
+
+    def stopped_while_building(scenario, roles, out_dir, *args, **kwargs):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        raise KeyboardInterrupt  # Ctrl-C while the reference is planned, say
+
+    monkeypatch.setattr(hil.sim.run, "run_node", stopped_while_building)
+    monkeypatch.chdir(tmp_path)
+    assert main(["node", "sim", "--interface", "virtual", "--wait", "0"]) == 130
+    assert list((tmp_path / "runs").iterdir()) == []
+
+
+def test_a_bus_lost_while_a_node_is_built_says_nothing_of_a_summary(tmp_path, monkeypatch, capsys):
+    import hil.sim.run
+    from hil.cli.main import main
+    from hil.errors import BusError
+
+    def lost_while_building(scenario, roles, out_dir, *args, **kwargs):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        raise BusError("lost the bus virtual x: gone")
+
+    monkeypatch.setattr(hil.sim.run, "run_node", lost_while_building)
+    monkeypatch.chdir(tmp_path)
+    assert main(["node", "sim", "--interface", "virtual", "--wait", "0"]) == 2
+    error = capsys.readouterr().err
+    assert error == "hil node: error: lost the bus virtual x: gone\n"
+    assert list((tmp_path / "runs").iterdir()) == []

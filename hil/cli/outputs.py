@@ -41,15 +41,20 @@ def run_directory(requested: Path | None, stem: str, force: bool, prog: str) -> 
 
 @contextmanager
 def dropped_if_left_empty(path: Path, made_here: bool) -> Iterator[None]:
-    """On an exception in the block, remove run directory ``path`` when it was made for this run
-    (``made_here``: a default ``runs/...`` one; a ``--out`` one stays) and is empty (the run
-    failed before it wrote anything it keeps)."""
+    """On an exception in the block, :func:`drop_if_empty` run directory ``path``."""
     try:
         yield
     except BaseException:
-        if made_here and path.is_dir() and not any(path.iterdir()):
-            path.rmdir()
+        drop_if_empty(path, made_here)
         raise
+
+
+def drop_if_empty(path: Path, made_here: bool) -> None:
+    """Remove run directory ``path`` when it was made for this run (``made_here``: a default
+    ``runs/...`` one; a ``--out`` one stays) and is empty (the run failed or was stopped before
+    it wrote anything it keeps)."""
+    if made_here and path.is_dir() and not any(path.iterdir()):
+        path.rmdir()
 
 
 def fresh_directory(parent: Path, stem: str, stamp: str) -> Path:

@@ -42,6 +42,7 @@ from hil.cli.options import (
 )
 from hil.cli.outputs import (
     add_force_option,
+    drop_if_empty,
     dropped_if_left_empty,
     new_log_file,
     run_directory,
@@ -140,6 +141,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                   f"--wait 0 to start alone; outputs in {out}", file=sys.stderr)  # fmt: skip
             return 1
         except BusError as exc:  # the bus failed under the node (hil.can.bus.GuardedBus)
+            if not (out / "summary.json").exists():
+                raise  # while the node was being built: nothing ran, nothing is kept
             raise BusError(
                 f"{exc}; the frame log so far is closed and the summary written, outputs in {out}"
             ) from None
@@ -147,6 +150,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             if live is not None:
                 live.close()
     if not (out / "summary.json").exists():
+        drop_if_empty(out, args.out is None)
         print(f"hil node {args.role}: stopped before it started", file=sys.stderr)
         return 130
     summary = summary or _read_summary(out)

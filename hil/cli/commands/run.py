@@ -136,7 +136,7 @@ def _reached(out: Path, duration: float) -> str:
     if not path.is_file():
         return "before the run started"
     reached = RunSummary.read(path).duration
-    return f"at t = {reached:.2f} s of {duration:g} s; what ran is in {out} (no plots)"
+    return f"at t = {reached:.2f} s of {duration:g} s; what ran is in {out}"
 
 
 #: [s] a run expected to take longer than this says so before it starts.
