@@ -88,8 +88,8 @@ def run_node(
     (KeyboardInterrupt, ``interrupted``) and on an exception before or during the loop (a bus
     lost, say: ``error``, the exception on one line); then the interrupt or the exception goes
     on. A node that cannot be built (a reference that cannot be planned, a log format whose
-    package is missing) leaves no file behind: what it wrote is removed and the exception goes
-    on.
+    package is missing) writes no summary: the files it created are removed (a ``frames_path``
+    that existed, overwritten with ``--force``, stays) and the exception goes on.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     frames_path = frames_path or out_dir / f"frames.{scenario.log.frames}"

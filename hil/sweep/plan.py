@@ -210,9 +210,9 @@ def parse_vary(item: str) -> Axis:
     if len(values) == 1 and len(parts := _split_top(spec, ":")) in (2, 3):
         try:
             bounds = [parse_value(p) for p in parts]
-        except ScenarioError as exc:
-            raise SweepError(f"--vary {key}: {exc}") from None
-        if all(_is_number(b) for b in bounds[:2]):
+        except ScenarioError:  # not numbers (a TOML array, say): a grid value, checked as such
+            bounds = []
+        if bounds and all(_is_number(b) for b in bounds[:2]):
             return _range_axis(key, spec, *bounds)
     if any(not v for v in values):
         raise SweepError(f"--vary {key}={spec!r}: empty value; expected V1,V2,...")
