@@ -6,7 +6,7 @@ at zlib level 1."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, BinaryIO, TypeVar
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -19,6 +19,8 @@ HSPACE = 0.15
 DPI = 110
 #: zlib level of the PNGs: 1 writes them in half the time of the default 6, 15 % larger.
 PNG_COMPRESSION = 1
+
+_Target = TypeVar("_Target", Path, BinaryIO)
 
 
 def figure(
@@ -46,7 +48,8 @@ def figure(
     return fig
 
 
-def save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` to the PNG ``path`` (:data:`DPI`, :data:`PNG_COMPRESSION`); returns it."""
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
+def save(fig: Figure, path: _Target) -> _Target:
+    """Write ``fig`` as a PNG (:data:`DPI`, :data:`PNG_COMPRESSION`) to ``path``, a file name or
+    a binary stream; returns it."""
+    fig.savefig(path, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     return path

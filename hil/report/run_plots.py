@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hil.report.figures import DPI, PNG_COMPRESSION, figure, save
+from hil.report.figures import figure, save
 from hil.report.metrics import position_error
 from hil.report.trace import read_trace
 
@@ -53,7 +53,7 @@ def warm_up() -> None:
     ax.semilogy([0.0, 1.0], [1e-3, 1e-1])
     plain_log_labels(ax)
     ax.set(xlabel="t [s]", ylabel="e [m]", title="warm-up")
-    fig.savefig(io.BytesIO(), format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
+    save(fig, io.BytesIO())
 
 
 def _path_figure(trace: dict[str, np.ndarray]) -> Figure:
