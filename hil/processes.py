@@ -1,10 +1,20 @@
-"""The CPUs this process may run on: the size of a sweep's local pool, and whether a run has a
-core to spare for a worker process."""
+"""What this project's worker processes share: the CPUs this process may run on (the size of a
+sweep's local pool; whether a run has a core to spare for a worker), and a worker's signals."""
 
 import os
+import signal
 
 
 def usable_cpus() -> int:
     """CPUs in this process's affinity mask (``os.cpu_count()`` where there is none), >= 1."""
     affinity = getattr(os, "sched_getaffinity", None)
     return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
+
+
+def as_worker() -> None:
+    """Signals in a worker process: Ctrl-C, which a terminal sends to the whole process group,
+    is left to the parent (it stops the workers); SIGTERM ends the worker at once, as by
+    default, not through the handler a fork inherits from ``hil`` (which turns it into
+    Ctrl-C)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)

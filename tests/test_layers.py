@@ -16,7 +16,7 @@ PACKAGES = ("planner", "tracker", "firmware_model", "hil")
 #: packages of one layer are independent of each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("hil.errors",),
-    ("hil.checks", "hil.angles", "hil.cpus"),
+    ("hil.checks", "hil.angles", "hil.processes"),
     ("hil.registry",),
     ("hil.can",),
     ("planner",),

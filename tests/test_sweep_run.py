@@ -4,6 +4,7 @@ run directories kept as asked, statistics consistent with the table."""
 import json
 import math
 import shlex
+import signal
 
 import pytest
 from hypothesis import given
@@ -184,3 +185,20 @@ def test_the_rerun_command_of_a_file_scenario_works_from_anywhere(tmp_path, monk
     command = shlex.split(rerun_command(plan, plan.run_specs()[1]))
     assert command[:3] == ["hil", "run", str(tmp_path / "mine.toml")]
     assert command[3:] == ["--set", "controller.zeta=0.7", "--set", "run.seed=0"]
+
+
+def _signal_handlers():
+    return signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+
+
+def test_pool_workers_leave_ctrl_c_to_the_sweep_and_die_on_sigterm():
+    def as_hil_does(signum, frame):  # hil turns SIGTERM into Ctrl-C; a fork inherits that
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, as_hil_does)
+    try:
+        with open_executor(1) as (executor, _):
+            handlers = executor.submit(_signal_handlers).result(timeout=60)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert handlers == (signal.SIG_IGN, signal.SIG_DFL)

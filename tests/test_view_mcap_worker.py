@@ -6,7 +6,7 @@ import multiprocessing
 import pytest
 from mcap.reader import make_reader
 
-from hil import cpus
+from hil import processes
 from hil.cli.main import main
 from hil.scenario.loader import load_scenario
 from hil.sim.node import bus_contract
@@ -29,7 +29,7 @@ def test_the_worker_writes_the_bytes_the_run_would_write_itself(tmp_path, monkey
     run_lockstep(scenario, tmp_path / "worker", plots=False)
     # on one CPU, or where fork is not available, the view runs in the run's process
     with monkeypatch.context() as patch:
-        patch.setattr(cpus, "usable_cpus", lambda: 1)
+        patch.setattr(processes, "usable_cpus", lambda: 1)
         run_lockstep(scenario, tmp_path / "one-cpu", plots=False)
     monkeypatch.setattr(mcap_worker.multiprocessing, "get_all_start_methods", lambda: ["spawn"])
     run_lockstep(scenario, tmp_path / "inline", plots=False)

@@ -19,9 +19,10 @@ here, in the run's process.
 from __future__ import annotations
 
 import os
-import signal
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from hil.processes import as_worker
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -122,8 +123,7 @@ def _serve(connections: list[Connection], ours: list[Connection]) -> None:
     closed here, so a worker sees the end of its pipe when the run closes it."""
     for connection in ours:
         connection.close()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's process handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    as_worker()  # the run's process handles Ctrl-C
     from hil.report.run_plots import warm_up
 
     warm_up()

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import signal
 import sys
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -11,19 +10,13 @@ from contextlib import contextmanager
 from multiprocessing import get_context
 from typing import Any
 
-from hil.cpus import usable_cpus
 from hil.errors import HilError
+from hil.processes import as_worker, usable_cpus
 from hil.sweep.plan import SweepError
 
 
 class ClusterError(HilError, OSError):
     """A Dask scheduler cannot be used: dask.distributed is not installed or not reachable."""
-
-
-def _ignore_sigint() -> None:
-    """Pool worker initializer: Ctrl-C on a terminal reaches the whole process group, but only
-    the parent handles it (it cancels the sweep and terminates the workers)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextmanager
@@ -35,7 +28,7 @@ def open_executor(
     Parameters
     ----------
     workers : int, optional
-        Size of the local process pool (default :func:`hil.cpus.usable_cpus`); ignored with a
+        Size of the local process pool (default :func:`hil.processes.usable_cpus`); ignored with a
         scheduler. On Linux workers are forked, before any thread of the pool runs: they
         start at once with this process's imports (spawned, each would import numpy, PyBullet
         and the rest again, about 0.6 s); elsewhere they are spawned.
@@ -69,7 +62,7 @@ def open_executor(
     if n < 1:
         raise SweepError(f"--workers must be >= 1 process, got {n}")
     method = "fork" if sys.platform.startswith("linux") else "spawn"
-    pool = ProcessPoolExecutor(n, mp_context=get_context(method), initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(n, mp_context=get_context(method), initializer=as_worker)
     try:
         yield pool, f"a process pool of {n} worker{'s' if n > 1 else ''}"
     except BaseException:

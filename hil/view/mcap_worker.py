@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
-import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -29,7 +28,7 @@ from typing import Any
 
 import can
 
-from hil import cpus
+from hil import processes
 from hil.can.codec import Codec
 from hil.report.trace import TraceRow, TruthRow
 from hil.scenario.sections import Scenario
@@ -60,7 +59,7 @@ class McapWorker:
         self._process: Any = None
         self._view: RunView | None = None
         self._file: McapFile | None = None
-        if "fork" not in multiprocessing.get_all_start_methods() or cpus.usable_cpus() < 2:
+        if "fork" not in multiprocessing.get_all_start_methods() or processes.usable_cpus() < 2:
             self._file = McapFile(path)
             self._view = RunView(scenario, codec, [self._file], reference)
             return
@@ -151,8 +150,7 @@ def _serve(
     (None) or its end of the pipe closes; then finish the file and send back None or the
     error."""
     ours.close()  # the run's end, inherited: closed here, so its closing is seen
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's process handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    processes.as_worker()  # the run's process handles Ctrl-C
     outcome: BaseException | None = None
     try:
         with McapFile(path) as mcap:
