@@ -168,9 +168,8 @@ class RunView:
         classic data frame of the contract with the DBC's length. ``log_time`` [ns] is its time
         as a log holds it (by default its timestamp truncated, as python-can's BLF writer
         keeps it)."""
-        ns = fx.frame_nanoseconds(msg.timestamp) if log_time is None else log_time
-        flags = (msg.is_extended_id, msg.is_remote_frame, msg.is_fd, msg.is_error_frame)
-        self.frame_fields(ns, msg.arbitration_id, flags, msg.dlc, msg.data)
+        ns, frame_id, flags, dlc, data = fx.frame_fields(msg)
+        self.frame_fields(ns if log_time is None else log_time, frame_id, flags, dlc, data)
 
     def frame_fields(
         self,

@@ -34,7 +34,7 @@ from hil.report.trace import TraceRow, TruthRow
 from hil.scenario.sections import Scenario
 from hil.view.channels import RunView
 from hil.view.mcap_file import McapFile
-from hil.view.messages import frame_nanoseconds
+from hil.view.messages import frame_fields
 
 #: Items (frames, rows) handed to the worker at once.
 BATCH = 256
@@ -77,9 +77,7 @@ class McapWorker:
         if self._view is not None:
             self._view.frame(msg)
             return
-        flags = (msg.is_extended_id, msg.is_remote_frame, msg.is_fd, msg.is_error_frame)
-        ns = frame_nanoseconds(msg.timestamp)
-        self._add((_FRAME, ns, msg.arbitration_id, flags, msg.dlc, bytes(msg.data)))
+        self._add((_FRAME, *frame_fields(msg)))
 
     def trace(self, row: TraceRow) -> None:
         """One tracker tick (see :meth:`hil.view.channels.RunView.trace`)."""

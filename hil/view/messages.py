@@ -26,6 +26,13 @@ def frame_nanoseconds(t: float) -> int:
     return max(0, int(t * 1e9))
 
 
+def frame_fields(msg: Any) -> tuple[int, int, tuple[bool, bool, bool, bool], int, bytes]:
+    """What a view takes of a CAN frame (a ``can.Message``): its :func:`frame_nanoseconds`,
+    id, flags (extended, remote, fd, error), dlc and data."""
+    flags = (msg.is_extended_id, msg.is_remote_frame, msg.is_fd, msg.is_error_frame)
+    return frame_nanoseconds(msg.timestamp), msg.arbitration_id, flags, msg.dlc, bytes(msg.data)
+
+
 def timestamp(t: float) -> dict[str, int]:
     sec, nsec = divmod(nanoseconds(t), 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
