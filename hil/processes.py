@@ -1,14 +1,32 @@
 """What this project's worker processes share: the CPUs this process may run on (the size of a
-sweep's local pool; whether a run has a core to spare for a worker), and a worker's signals."""
+sweep's local pool; whether a run has a core to spare for a worker), how a run's workers are
+started, and a worker's signals."""
+
+from __future__ import annotations
 
 import os
 import signal
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from multiprocessing.context import ForkContext
 
 
 def usable_cpus() -> int:
     """CPUs in this process's affinity mask (``os.cpu_count()`` where there is none), >= 1."""
     affinity = getattr(os, "sched_getaffinity", None)
     return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
+
+
+def fork_context() -> ForkContext | None:
+    """multiprocessing's ``fork`` context, or None where processes cannot be forked (a run's
+    workers are then left out and their work done in the run's process). multiprocessing is
+    imported here, not before: a run that starts no worker does not import it."""
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+    return multiprocessing.get_context("fork")
 
 
 def as_worker() -> None:

@@ -1,5 +1,7 @@
 """The run plots: every figure drawn from a written trace, log labels in plain text."""
 
+import multiprocessing
+
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -61,11 +63,18 @@ def _trace(directory):
     return directory
 
 
-@pytest.mark.parametrize("fork", [True, False], ids=["workers", "in-process"])
-def test_plot_workers_draw_what_plot_run_draws(tmp_path, fork):
+@pytest.mark.parametrize(
+    "fork, methods",
+    [(True, None), (False, None), (True, ["spawn"])],
+    ids=["workers", "in-process", "no-fork-method"],
+)
+def test_plot_workers_draw_what_plot_run_draws(tmp_path, monkeypatch, fork, methods):
+    if methods is not None:  # where processes cannot be forked the figures are drawn here
+        monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: methods)
     here, there = _trace(tmp_path / "here"), _trace(tmp_path / "there")
     expected = plot_run(here, voltage_max=12.0)
     with PlotWorkers(fork=fork) as workers:
+        assert (workers._process is not None) == (fork and methods is None)
         written = workers.plot(there, voltage_max=12.0)
     assert [p.name for p in written] == [p.name for p in expected]
     for mine, theirs in zip(written, expected, strict=True):

@@ -11,7 +11,6 @@ from hil.cli.main import main
 from hil.scenario.loader import load_scenario
 from hil.sim.node import bus_contract
 from hil.sim.run import run_lockstep
-from hil.view import mcap_worker
 from hil.view.mcap_worker import McapWorker
 
 WITH_MCAP = ['log.format=["blf", "mcap"]', "run.duration=3"]
@@ -31,7 +30,7 @@ def test_the_worker_writes_the_bytes_the_run_would_write_itself(tmp_path, monkey
     with monkeypatch.context() as patch:
         patch.setattr(processes, "usable_cpus", lambda: 1)
         run_lockstep(scenario, tmp_path / "one-cpu", plots=False)
-    monkeypatch.setattr(mcap_worker.multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
     run_lockstep(scenario, tmp_path / "inline", plots=False)
     worker, one_cpu, inline = (tmp_path / d / "run.mcap" for d in ("worker", "one-cpu", "inline"))
     assert worker.read_bytes() == inline.read_bytes() == one_cpu.read_bytes()

@@ -22,7 +22,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hil.processes import as_worker
+from hil.processes import as_worker, fork_context
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -48,13 +48,9 @@ class PlotWorkers:
         self._shares = shares
         self._process: Any = None
         self._connections: list[Connection] = []
-        if not fork:
+        context = fork_context() if fork else None
+        if context is None:
             return
-        import multiprocessing  # here: a run without plots does not import it
-
-        if "fork" not in multiprocessing.get_all_start_methods():
-            return
-        context = multiprocessing.get_context("fork")
         pipes = [context.Pipe() for _ in shares]
         self._process = context.Process(
             target=_serve,

@@ -20,7 +20,6 @@ process.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -59,11 +58,11 @@ class McapWorker:
         self._process: Any = None
         self._view: RunView | None = None
         self._file: McapFile | None = None
-        if "fork" not in multiprocessing.get_all_start_methods() or processes.usable_cpus() < 2:
+        context = processes.fork_context() if processes.usable_cpus() >= 2 else None
+        if context is None:
             self._file = McapFile(path)
             self._view = RunView(scenario, codec, [self._file], reference)
             return
-        context = multiprocessing.get_context("fork")
         ours, theirs = context.Pipe()
         self._process = context.Process(
             target=_serve, args=(theirs, ours, scenario, codec, reference, path), daemon=True
