@@ -24,10 +24,13 @@
 - :func:`start_hil`, :func:`stop_hil`, :class:`PoseSource`: the real ``hil`` command in the
   background, stopped as Ctrl-C stops it, and a pose sensor on a real-time bus (the
   interoperability tests; their ``bus_server`` fixture is in ``conftest.py``).
+- :func:`cpu_contention`: why other processes may have kept this one off the CPUs just now
+  (the real-time tests skip, rather than fail, a timing bound missed then).
 """
 
 import json
 import math
+import os
 import resource
 import signal
 import subprocess
@@ -192,6 +195,20 @@ def foxglove_schema(title):
     """Foxglove's own JSON Schema of ``title`` (``foxglove.PoseInFrame``), from tests/data."""
     name = title.removeprefix("foxglove.")
     return json.loads((Path(__file__).parent / "data" / "foxglove" / f"{name}.json").read_text())
+
+
+def cpu_contention():
+    """Why other processes may have kept this one off the CPUs just now, or None: the kernel's
+    CPU pressure (share of the last 10 s some runnable task waited for a CPU), else the load."""
+    try:
+        with open("/proc/pressure/cpu") as f:
+            some = dict(kv.split("=") for kv in f.readline().split()[1:])
+        if float(some["avg10"]) >= 10.0:
+            return f"CPUs contended: tasks waited for one {some['avg10']} % of the last 10 s"
+        return None
+    except OSError:
+        load = os.getloadavg()[0]
+        return f"machine saturated: load {load:.1f}" if load >= os.cpu_count() else None
 
 
 def start_hil(*args):

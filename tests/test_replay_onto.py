@@ -2,13 +2,12 @@
 as logged; a refused frame is counted; a damaged log is sent up to the damage; and on a real
 virtual bus the inter-frame timing error stays within 1 ms (p99) at speed 1."""
 
-import os
 import uuid
 
 import can
 import numpy as np
 import pytest
-from helpers import FakeClock, ListBus
+from helpers import FakeClock, ListBus, cpu_contention
 
 from hil.can.recorder import Recorder
 from hil.errors import LogFormatError
@@ -121,22 +120,8 @@ def test_inter_frame_timing_error_p99_is_within_1_ms_at_speed_1(tmp_path):
         if attempts[-1][0] <= 1e-3:
             return
     figures = [(round(e * 1e3, 3), round(late * 1e3, 3)) for e, late in attempts]
-    contention = _cpu_contention()
+    contention = cpu_contention()
     if contention is not None:
         pytest.skip(f"{contention}: inter-frame error p99 and send lateness p99 [ms] per "
                     f"attempt: {figures}")  # fmt: skip
     pytest.fail(f"inter-frame error p99 and send lateness p99 [ms] per attempt: {figures}")
-
-
-def _cpu_contention():
-    """Why other processes may have kept this one off the CPUs just now, or None: the kernel's
-    CPU pressure (share of the last 10 s some runnable task waited for a CPU), else the load."""
-    try:
-        with open("/proc/pressure/cpu") as f:
-            some = dict(kv.split("=") for kv in f.readline().split()[1:])
-        if float(some["avg10"]) >= 10.0:
-            return f"CPUs contended: tasks waited for one {some['avg10']} % of the last 10 s"
-        return None
-    except OSError:
-        load = os.getloadavg()[0]
-        return f"machine saturated: load {load:.1f}" if load >= os.cpu_count() else None
