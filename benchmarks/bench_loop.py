@@ -6,8 +6,9 @@ Prints (best of ``--repeats`` interleaved runs):
    (zero) torques, no motor model, no ECUs (:func:`hil.world.physics_floor.physics_floor`), for
    as many steps as the scenario simulates; and the floor of the scenario's motion: the same
    bare loop fed, step by step, the wheel torques a run of the scenario applied (recorded once,
-   before the timed runs), so the robot drives the scenario's path with no motor model and no
-   ECUs - what any implementation of the loop pays at least;
+   before the timed runs), from the scenario's initial pose, so the robot drives the scenario's
+   path with no motor model and no ECUs - what any implementation of the loop pays at least
+   (the benchmark stops unless that floor ends at the run's final pose, to the bit);
 2. the full loop of that scenario (``default``): the wall time of
    ``run_lockstep(..., plots=False)`` end to end (building the node - the reference included,
    taken from the plan cache as a repeated run does; shown apart: planning it, and taking it
@@ -97,11 +98,11 @@ def end_to_end(scenario: Scenario, directory: Path) -> float:
 
 def loop(
     scenario: Scenario, directory: Path, timed: bool, torques: list | None = None
-) -> tuple[float, float, dict[str, float]]:
+) -> tuple[float, float, dict[str, float], tuple[float, float, float] | None]:
     """The scheduler loop of ``scenario`` on a built node, as :func:`hil.sim.run.run_node` wires
-    it (the trace row after each tracker tick); wall and CPU time [s] and, when ``timed``, the
-    wall time of each component [s]. With a ``torques`` list, appends to it the (left, right)
-    wheel torques [N m] of each plant step."""
+    it (the trace row after each tracker tick); wall and CPU time [s], when ``timed`` the wall
+    time of each component [s], and the plant's final pose (None without a plant). With a
+    ``torques`` list, appends to it the (left, right) wheel torques [N m] of each plant step."""
     out = directory / uuid.uuid4().hex
     out.mkdir()
     channel = f"bench-loop-{uuid.uuid4().hex}"
@@ -125,7 +126,8 @@ def loop(
         start, cpu = time.perf_counter(), time.process_time()
         scheduler.run(scenario.run.duration)
         node.drain(0.0)
-        return time.perf_counter() - start, time.process_time() - cpu, spent
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        return wall, cpu, spent, None if node.plant is None else node.plant.pose()
 
 
 def _record_torques(plant: Plant, scenario: Scenario, torques: list) -> None:
@@ -208,18 +210,22 @@ def main(argv: list[str] | None = None) -> None:
         directory = Path(tmp)
         os.environ["HIL_PLAN_CACHE"] = str(directory / "plans")  # the benchmark's own cache
         applied: list[tuple[float, float]] = []
-        loop(pybullet, directory, timed=False, torques=applied)
+        end = loop(pybullet, directory, timed=False, torques=applied)[3]
+        start = pybullet.robot.initial_pose
         for _ in range(args.repeats):
-            record("floor", physics_floor(pybullet.robot, dt, steps))
-            record("motion floor", physics_floor(pybullet.robot, dt, steps, applied))
+            record("floor", physics_floor(pybullet.robot, dt, steps).seconds)
+            motion = physics_floor(pybullet.robot, dt, steps, applied, start)
+            if motion.pose != end:
+                raise SystemExit(f"the motion floor ended at {motion.pose}, the run at {end}")
+            record("motion floor", motion.seconds)
             for name, scenario in cases.items():
                 record(f"{name} reference", reference_time(scenario, cached=False))
                 record(f"{name} cached reference", reference_time(scenario, cached=True))
                 record(f"{name} end-to-end", end_to_end(scenario, directory))
-                wall, cpu, _ = loop(scenario, directory, timed=False)
+                wall, cpu, _, _ = loop(scenario, directory, timed=False)
                 record(f"{name} loop", wall)
                 record(f"{name} loop cpu", cpu)
-                total, _, spent = loop(scenario, directory, timed=True)
+                total, _, spent, _ = loop(scenario, directory, timed=True)
                 if total < best.get(f"{name} timed", float("inf")):
                     best[f"{name} timed"] = total
                     breakdown[name] = spent

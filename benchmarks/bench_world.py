@@ -53,7 +53,7 @@ def main() -> None:
         best[name] = min(best.get(name, float("inf")), seconds / steps)
 
     for _ in range(args.repeats):
-        record("floor", physics_floor(params.robot, dt, steps))
+        record("floor", physics_floor(params.robot, dt, steps).seconds)
         for label, voltage, setpoint in CASES:
             record(
                 f"pybullet {label}", time_plant(PyBulletPlant(params, dt), voltage, setpoint, steps)

@@ -255,12 +255,37 @@ def test_a_failed_build_disconnects_its_client(monkeypatch):
 
 
 def test_physics_floor_times_the_bare_steps():
-    short = physics_floor(PARAMS.robot, DT, 200)
-    long = physics_floor(PARAMS.robot, DT, 2000)
+    short = physics_floor(PARAMS.robot, DT, 200).seconds
+    long = physics_floor(PARAMS.robot, DT, 2000).seconds
     assert 0.0 < short < long
 
 
+def test_the_floor_of_a_runs_motion_drives_the_run_to_the_bit():
+    # a plant turning from an initial pose off the origin; its wheel torques G k_t i - b w,
+    # replayed by the floor from the same pose, end at the same pose, bit for bit
+    start = (0.2, -0.06, 0.15)
+    motor = PARAMS.motor
+    per_amp, viscous = motor.k_t * motor.gear_ratio, motor.viscous_friction
+    plant = PyBulletPlant(PARAMS, DT, start)
+    torques = []
+    try:
+        for k in range(600):
+            plant.actuate((6.0, 6.0 + 4.0 * math.sin(k / 60.0)), (0.0, 0.0))
+            w_left, w_right = plant.wheel_speeds()
+            plant.step()
+            i_left, i_right = plant.motor_currents()
+            torques.append(
+                (per_amp * i_left - viscous * w_left, per_amp * i_right - viscous * w_right)
+            )
+        end = plant.pose()
+    finally:
+        plant.close()
+    assert math.dist(end[:2], start[:2]) > 0.1  # it drove
+    assert physics_floor(PARAMS.robot, DT, 600, torques, start).pose == end
+    assert physics_floor(PARAMS.robot, DT, 600, torques).pose != end  # another path
+
+
 def test_physics_floor_takes_one_torque_pair_per_step():
-    assert physics_floor(PARAMS.robot, DT, 3, [(0.01, 0.02)] * 3) > 0.0
+    assert physics_floor(PARAMS.robot, DT, 3, [(0.01, 0.02)] * 3).seconds > 0.0
     with pytest.raises(ValueError, match="2 torque pairs for 3 steps"):
         physics_floor(PARAMS.robot, DT, 3, [(0.01, 0.02)] * 2)

@@ -9,11 +9,8 @@ two steps, so one command per step is what makes the applied torque the computed
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from hil.angles import wrap_angle
 from hil.world import world_pool
 from hil.world.bullet import pybullet as p
 from hil.world.dc_motor import DcMotor
@@ -83,7 +80,6 @@ class PyBulletPlant(PlantBase):
         self._patch = world.patch
         self._body = world.body
         self._wheels = list(world.wheels)
-        self._com = world.com_offset
         self._connected = True
         self._stepping = False
 
@@ -144,20 +140,7 @@ class PyBulletPlant(PlantBase):
 
     def pose(self) -> tuple[float, float, float]:
         """True (x, y, theta) of the axle midpoint [m, m, rad], world frame, theta in (-pi, pi]."""
-        (px, py, _), (qx, qy, qz, qw) = p.getBasePositionAndOrientation(
-            self._body, physicsClientId=self._client
-        )
-        # PyBullet reports the base's centre of mass: subtract R(q) c, c the CoM offset
-        cx, cy, cz = self._com
-        # rotation of c by q: c + 2 w (u x c) + 2 u x (u x c), u = (qx, qy, qz)
-        tx = 2.0 * (qy * cz - qz * cy)
-        ty = 2.0 * (qz * cx - qx * cz)
-        tz = 2.0 * (qx * cy - qy * cx)
-        rx = cx + qw * tx + (qy * tz - qz * ty)
-        ry = cy + qw * ty + (qz * tx - qx * tz)
-        # heading of the robot's x axis projected on the floor
-        theta = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        return px - rx, py - ry, wrap_angle(theta)
+        return self._world.axle_pose()
 
     def fault_counts(self) -> dict[str, int]:
         """Faults that struck so far: encoder jumps, steps with a wheel on the slip patch,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hil.angles import wrap_angle
 from hil.world.bullet import pybullet as p
 from hil.world.params import RobotParams
 from hil.world.plant_faults import PATCH_RAISE, PATCH_THICKNESS, SlipPatch
@@ -56,6 +57,23 @@ class RobotBody:
     wheels: tuple[int, int]
     com_offset: tuple[float, float, float]
     patch: int | None = None
+
+    def axle_pose(self) -> tuple[float, float, float]:
+        """(x, y, theta) of the axle midpoint now [m, m, rad], world frame, theta in (-pi, pi]."""
+        (px, py, _), (qx, qy, qz, qw) = p.getBasePositionAndOrientation(
+            self.body, physicsClientId=self.client
+        )
+        # PyBullet reports the base's centre of mass: subtract R(q) c, c the CoM offset
+        cx, cy, cz = self.com_offset
+        # rotation of c by q: c + 2 w (u x c) + 2 u x (u x c), u = (qx, qy, qz)
+        tx = 2.0 * (qy * cz - qz * cy)
+        ty = 2.0 * (qz * cx - qx * cz)
+        tz = 2.0 * (qx * cy - qy * cx)
+        rx = cx + qw * tx + (qy * tz - qz * ty)
+        ry = cy + qw * ty + (qz * tx - qx * tz)
+        # heading of the robot's x axis projected on the floor
+        theta = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        return px - rx, py - ry, wrap_angle(theta)
 
 
 def create_world(
