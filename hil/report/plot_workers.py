@@ -5,10 +5,11 @@ default scenario, and a lockstep run keeps one core busy. :class:`PlotWorkers` f
 before the run starts (``hil run`` forks it first of all, before it imports numpy and the rest:
 this module imports nothing heavy); on the core the run leaves free, it imports matplotlib and
 warms it up (fonts, the Agg renderer), then forks one more worker per further share of the figures
-(each inherits the warm matplotlib), and they wait. (Not at a lower priority: on a machine
-shared with other work that would make the user wait for the others' processes.)
-Once ``trace.csv`` is written, :meth:`PlotWorkers.plot` hands each worker its share of the
-figures of :func:`hil.report.run_plots.plot_run`, and the shares are drawn side by side: the
+(each inherits the warm matplotlib); each makes its figures and their empty axes
+(:func:`~hil.report.run_plots.blank`) and waits. (Not at a lower priority: on a machine shared
+with other work that would make the user wait for the others' processes.) Once ``trace.csv`` is
+written, :meth:`PlotWorkers.plot` hands each worker the run, each draws its share of the figures
+of :func:`hil.report.run_plots.plot_run` into them, and the shares are drawn side by side: the
 user waits for the slowest share, not for the import and all four figures.
 
 Where processes cannot be forked (no ``fork`` start method), the plots are drawn in this
@@ -54,7 +55,7 @@ class PlotWorkers:
         pipes = [context.Pipe() for _ in shares]
         self._process = context.Process(
             target=_serve,
-            args=([theirs for _, theirs in pipes], [ours for ours, _ in pipes]),
+            args=([theirs for _, theirs in pipes], [ours for ours, _ in pipes], shares),
             daemon=True,
         )
         self._process.start()
@@ -79,8 +80,8 @@ class PlotWorkers:
             )
         if self._process is None:
             return plot_run(run_dir, voltage_max)
-        for connection, share in zip(self._connections, self._shares, strict=True):
-            connection.send((run_dir, voltage_max, share))
+        for connection in self._connections:
+            connection.send((run_dir, voltage_max))
         written: list[Path] = []
         for connection in self._connections:
             try:
@@ -112,11 +113,14 @@ class PlotWorkers:
         self.close(wait=1.0 if exc_type is None else 0.0)  # after an error, stop them now
 
 
-def _serve(connections: list[Connection], ours: list[Connection]) -> None:
+def _serve(
+    connections: list[Connection], ours: list[Connection], shares: tuple[tuple[str, ...], ...]
+) -> None:
     """The first worker: warm matplotlib up, fork one worker per further
     connection (each inherits the warm matplotlib), serve the first connection, then wait for
-    the workers it forked. ``ours`` are the run's ends of the pipes, inherited by the fork:
-    closed here, so a worker sees the end of its pipe when the run closes it."""
+    the workers it forked; connection i draws share i. ``ours`` are the run's ends of the
+    pipes, inherited by the fork: closed here, so a worker sees the end of its pipe when the
+    run closes it."""
     for connection in ours:
         connection.close()
     as_worker()  # the run's process handles Ctrl-C
@@ -124,32 +128,34 @@ def _serve(connections: list[Connection], ours: list[Connection]) -> None:
 
     warm_up()
     forked = []
-    for connection in connections[1:]:
+    for connection, share in zip(connections[1:], shares[1:], strict=True):
         pid = os.fork()
         if pid == 0:  # a further worker: serve this connection only, then leave at once
             for other in connections:
                 if other is not connection:
                     other.close()
-            _draw(connection)
+            _draw(connection, share)
             os._exit(0)
         forked.append(pid)
         connection.close()
-    _draw(connections[0])
+    _draw(connections[0], shares[0])
     for pid in forked:
         os.waitpid(pid, 0)
 
 
-def _draw(connection: Connection) -> None:
-    """Draw the share asked for on ``connection`` (once) and send back the files written, or
-    the exception; nothing when it is closed without a job (the run failed or stopped)."""
+def _draw(connection: Connection, share: tuple[str, ...]) -> None:
+    """Make the blank figures of ``share`` while the run runs, draw them for the run asked for
+    on ``connection`` (once) and send back the files written, or the exception; nothing when it
+    is closed without a job (the run failed or stopped)."""
+    from hil.report.run_plots import blank, plot_run
+
+    blanks = {name: blank(name) for name in share}
     try:
-        run_dir, voltage_max, share = connection.recv()
+        run_dir, voltage_max = connection.recv()
     except EOFError:
         return
-    from hil.report.run_plots import plot_run
-
     try:
-        outcome: Any = plot_run(run_dir, voltage_max, share)
+        outcome: Any = plot_run(run_dir, voltage_max, share, blanks)
     except Exception as exc:
         outcome = exc
     connection.send(outcome)

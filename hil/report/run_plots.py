@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,22 +25,44 @@ if TYPE_CHECKING:
 FIGURES = ("path", "errors", "inputs", "wheels")
 
 
+#: Each figure's size [in] and number of stacked axes (x shared when more than one).
+_LAYOUTS = {"path": (6, 6, 1), "errors": (8, 8, 4), "inputs": (8, 6, 2), "wheels": (8, 8, 3)}
+
+
+def blank(name: str) -> tuple[Figure, Any]:
+    """Figure ``name`` of :data:`FIGURES` with its axes and nothing drawn yet (a plot worker
+    makes its figures' blanks while the run runs): the figure and its Axes, or array of Axes."""
+    width, height, rows = _LAYOUTS[name]
+    fig = figure(width, height)
+    return fig, fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
+
+
 def plot_run(
-    run_dir: Path, voltage_max: float | None = None, only: tuple[str, ...] = FIGURES
+    run_dir: Path,
+    voltage_max: float | None = None,
+    only: tuple[str, ...] = FIGURES,
+    blanks: dict[str, tuple[Figure, Any]] | None = None,
 ) -> list[Path]:
     """Write path.png, errors.png, inputs.png and wheels.png (those of ``only``) next to the
     run's trace.csv; none when the trace has no rows (the tracker never received a pose).
+    Draws into the figures of ``blanks`` (see :func:`blank`; each used once) where given.
     Returns the files written."""
     trace = read_trace(run_dir / "trace.csv")
     if trace["t"].size == 0:
         return []
     draw = {
-        "path": lambda: _path_figure(trace),
-        "errors": lambda: _errors_figure(trace),
-        "inputs": lambda: _inputs_figure(trace),
-        "wheels": lambda: _wheels_figure(trace, voltage_max),
+        "path": lambda ax: _path_figure(ax, trace),
+        "errors": lambda axes: _errors_figure(axes, trace),
+        "inputs": lambda axes: _inputs_figure(axes, trace),
+        "wheels": lambda axes: _wheels_figure(axes, trace, voltage_max),
     }
-    return [save(draw[name](), run_dir / f"{name}.png") for name in FIGURES if name in only]
+    ready = {} if blanks is None else blanks
+    written = []
+    for name in (name for name in FIGURES if name in only):
+        fig, axes = ready.pop(name) if name in ready else blank(name)
+        draw[name](axes)
+        written.append(save(fig, run_dir / f"{name}.png"))
+    return written
 
 
 def warm_up() -> None:
@@ -56,10 +78,8 @@ def warm_up() -> None:
     save(fig, io.BytesIO())
 
 
-def _path_figure(trace: dict[str, np.ndarray]) -> Figure:
+def _path_figure(ax: Axes, trace: dict[str, np.ndarray]) -> None:
     """Reference, true and estimated paths in the world frame."""
-    fig = figure(6, 6)
-    ax = fig.subplots()
     ax.plot(trace["ref_x"], trace["ref_y"], "k--", lw=1, label="reference")
     ax.plot(trace["x"], trace["y"], "C0", lw=1.5, label="robot (true)")
     ax.plot(trace["est_x"], trace["est_y"], "C1:", lw=1, label="estimate")
@@ -69,14 +89,11 @@ def _path_figure(trace: dict[str, np.ndarray]) -> Figure:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
-    return fig
 
 
-def _errors_figure(trace: dict[str, np.ndarray]) -> Figure:
-    """e1, e2, e3 (eq. 5) and the position error on a log scale."""
+def _errors_figure(axes: Any, trace: dict[str, np.ndarray]) -> None:
+    """e1, e2, e3 (eq. 5) and the position error on a log scale, on 4 axes."""
     t = trace["t"]
-    fig = figure(8, 8)
-    axes = fig.subplots(4, 1, sharex=True)
     for ax, key, unit in zip(axes, ("e1", "e2", "e3"), ("m", "m", "rad"), strict=False):
         ax.plot(t, trace[key], lw=1)
         ax.set_ylabel(f"{key} [{unit}]")
@@ -86,14 +103,11 @@ def _errors_figure(trace: dict[str, np.ndarray]) -> Figure:
     axes[3].set(ylabel="|position error| [m]", xlabel="t [s]")
     axes[3].grid(True, alpha=0.3, which="both")
     axes[0].set_title("Tracking errors in the robot frame (eq. 5)")
-    return fig
 
 
-def _inputs_figure(trace: dict[str, np.ndarray]) -> Figure:
-    """v and omega: feedforward against feedforward + feedback (the paper's Fig. 4)."""
+def _inputs_figure(axes: Any, trace: dict[str, np.ndarray]) -> None:
+    """v and omega: feedforward against feedforward + feedback (the paper's Fig. 4), on 2 axes."""
     t = trace["t"]
-    fig = figure(8, 6)
-    axes = fig.subplots(2, 1, sharex=True)
     for ax, key, unit in zip(axes, ("v", "omega"), ("m/s", "rad/s"), strict=True):
         ax.plot(t, trace[f"{key}_ff"], "k--", lw=1, label="feedforward")
         ax.plot(t, trace[key], "C0", lw=1, label="feedforward + feedback")
@@ -102,14 +116,12 @@ def _inputs_figure(trace: dict[str, np.ndarray]) -> Figure:
     axes[0].legend(loc="best")
     axes[0].set_title("Robot inputs")
     axes[1].set_xlabel("t [s]")
-    return fig
 
 
-def _wheels_figure(trace: dict[str, np.ndarray], voltage_max: float | None) -> Figure:
-    """Wheel setpoints against measured speeds, and the motor voltages with their limit."""
+def _wheels_figure(axes: Any, trace: dict[str, np.ndarray], voltage_max: float | None) -> None:
+    """Wheel setpoints against measured speeds, and the motor voltages with their limit, on 3
+    axes."""
     t = trace["t"]
-    fig = figure(8, 8)
-    axes = fig.subplots(3, 1, sharex=True)
     for ax, side in zip(axes[:2], ("left", "right"), strict=True):
         ax.plot(t, trace[f"wheel_sp_{side}"], "k--", lw=1, label="setpoint")
         ax.plot(t, trace[f"wheel_meas_{side}"], "C0", lw=1, label="measured")
@@ -127,7 +139,6 @@ def _wheels_figure(trace: dict[str, np.ndarray], voltage_max: float | None) -> F
     axes[0].set_title(
         "Wheels: setpoints, measured speeds, voltages (saturation at the dotted lines)"
     )
-    return fig
 
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
