@@ -8,6 +8,7 @@ import pytest
 
 from hil.errors import ParameterError
 from hil.world import robot_body, world_pool
+from hil.world.dc_motor import DcMotor
 from hil.world.params import DcMotorParams, PlantParams
 from hil.world.physics_floor import physics_floor
 from hil.world.plant import PLANTS, Plant, make_plant
@@ -261,22 +262,22 @@ def test_physics_floor_times_the_bare_steps():
 
 
 def test_the_floor_of_a_runs_motion_drives_the_run_to_the_bit():
-    # a plant turning from an initial pose off the origin; its wheel torques G k_t i - b w,
-    # replayed by the floor from the same pose, end at the same pose, bit for bit
+    # a plant turning from an initial pose off the origin; its wheel torques (its motors'
+    # model, from the voltages and the speeds before each step), replayed by the floor from
+    # the same pose, end at the same pose, bit for bit
     start = (0.2, -0.06, 0.15)
-    motor = PARAMS.motor
-    per_amp, viscous = motor.k_t * motor.gear_ratio, motor.viscous_friction
+    motor = DcMotor(PARAMS.motor)
     plant = PyBulletPlant(PARAMS, DT, start)
     torques = []
     try:
         for k in range(600):
-            plant.actuate((6.0, 6.0 + 4.0 * math.sin(k / 60.0)), (0.0, 0.0))
-            w_left, w_right = plant.wheel_speeds()
-            plant.step()
-            i_left, i_right = plant.motor_currents()
+            voltages = (6.0, 6.0 + 4.0 * math.sin(k / 60.0))
+            plant.actuate(voltages, (0.0, 0.0))
+            speeds = plant.wheel_speeds()
             torques.append(
-                (per_amp * i_left - viscous * w_left, per_amp * i_right - viscous * w_right)
+                tuple(motor.drive(v, w)[1] for v, w in zip(voltages, speeds, strict=True))
             )
+            plant.step()
         end = plant.pose()
     finally:
         plant.close()

@@ -56,10 +56,9 @@ def plot_run(
         "inputs": lambda axes: _inputs_figure(axes, trace),
         "wheels": lambda axes: _wheels_figure(axes, trace, voltage_max),
     }
-    ready = {} if blanks is None else blanks
     written = []
-    for name in (name for name in FIGURES if name in only):
-        fig, axes = ready.pop(name) if name in ready else blank(name)
+    for name in [name for name in FIGURES if name in only]:
+        fig, axes = blanks.pop(name) if blanks and name in blanks else blank(name)
         draw[name](axes)
         written.append(save(fig, run_dir / f"{name}.png"))
     return written
