@@ -9,8 +9,9 @@ stage, like our segment formula) and collocation (at its start only) are run. Tr
 the constant-acceleration segment formula on the grid for both.
 
 Prints per path and grid size: travel times and their relative difference, compute times (our
-``speed_profile``, median of at least :data:`OURS_RUNS` runs; toppra's constraint setup +
-``compute_parameterization``, median of ``--repeats``) and the speed-up.
+``speed_profile``, median of :data:`OURS_RUNS` runs before each of toppra's, so that both are
+timed under the same load; toppra's constraint setup + ``compute_parameterization``, median of
+``--repeats``) and the speed-up.
 Targets: our travel time <= toppra's + 0.1 %, our compute >= 50x faster.
 
 Run: ``python benchmarks/bench_planner_toppra.py [--samples N ...] [--facets K] [--repeats R]``
@@ -70,9 +71,19 @@ class EllipseConstraint(LinearConstraint):
         return a, b, c, F, g, None, xbound
 
 
-#: Runs of our profile per case, at least: under 5 ms each, so a median of many is cheap and
-#: steadier on a shared machine than one of a few.
+#: Runs of our profile before each of toppra's: under 5 ms each, so a median of many is cheap,
+#: and spread among toppra's runs it is timed under the same load as they are.
 OURS_RUNS = 25
+
+
+def ours_times(smp, limits, runs):
+    """Compute times [s] of ``runs`` runs of our speed profile on the sample ``smp``."""
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        speed_profile(smp.s, smp.kappa, limits)
+        times.append(time.perf_counter() - t0)
+    return times
 
 
 def toppra_profile(s, x, y, limits, facets, interpolate):
@@ -109,23 +120,20 @@ def main() -> None:
     if args.facets < 32:
         parser.error("--facets must be >= 32")
     logging.getLogger("toppra").setLevel(logging.ERROR)
-    ours_runs = max(OURS_RUNS, args.repeats)
     print(f"toppra {args.facets} tangent facets, seidel solver; medians of {args.repeats} runs "
-          f"(ours: {ours_runs})")  # fmt: skip
+          f"(ours: {OURS_RUNS} before each of them)")  # fmt: skip
     for name, path, limits in cases():
         for n in args.samples:
             smp = path.sample(n)
-            ours = []
-            for _ in range(ours_runs):
-                t0 = time.perf_counter()
-                prof = speed_profile(smp.s, smp.kappa, limits)
-                ours.append(time.perf_counter() - t0)
-            t_ours = statistics.median(ours)
+            prof = speed_profile(smp.s, smp.kappa, limits)
             for interpolate in (True, False):
-                runs = [
-                    toppra_profile(smp.s, smp.x, smp.y, limits, args.facets, interpolate)
-                    for _ in range(args.repeats)
-                ]
+                ours, runs = [], []
+                for _ in range(args.repeats):
+                    ours += ours_times(smp, limits, OURS_RUNS)
+                    runs.append(
+                        toppra_profile(smp.s, smp.x, smp.y, limits, args.facets, interpolate)
+                    )
+                t_ours = statistics.median(ours)
                 travel = runs[0][0]
                 t_toppra = statistics.median(r[1] for r in runs)
                 rel = prof.travel_time / travel - 1

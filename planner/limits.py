@@ -67,8 +67,10 @@ class Limits:
         k = np.abs(np.asarray(kappa, dtype=float))
         with np.errstate(divide="ignore"):
             radial = self.a_rad_max / k  # v^2 |kappa| <= a_rad_max (28)
-        rim = (self.v_wheel_max / (1.0 + 0.5 * self.track_width * k)) ** 2  # v_R, v_L of (1)
-        return np.minimum(np.minimum(radial, rim), self.v_max**2)
+        if math.isfinite(self.v_wheel_max):
+            rim = (self.v_wheel_max / (1.0 + 0.5 * self.track_width * k)) ** 2  # v_R, v_L of (1)
+            radial = np.minimum(radial, rim)
+        return np.minimum(radial, self.v_max**2)
 
     def as_dict(self) -> dict[str, float | None]:
         """The limits keyed by field name, ``None`` for an absent (infinite) limit (for JSON)."""

@@ -37,6 +37,10 @@ import numpy as np
 from hil.errors import PlanningError
 from planner.limits import Limits
 
+#: Below the sum of two speeds from any positive u (sqrt of the least double is 2.2e-162 m/s):
+#: a segment that starts and ends at rest takes 2 ds / _TINY, about forever, instead of 1/0.
+_TINY = 1e-162
+
 
 class _Envelope:
     """Maximal solution of w_{i+1} = min(cap_{i+1}, w_i + beta_i(w_i)) along one direction.
@@ -55,20 +59,25 @@ class _Envelope:
         q_from = k_from / limits.a_rad_max
         q_to = k_to / limits.a_rad_max
         rho2 = (c * q_to) ** 2
-        scale2 = (c / (1.0 + rho2)) ** 2
+        one_rho2 = 1.0 + rho2
+        scale2 = (c / one_rho2) ** 2
         # both ends' terms as rows: budget = min over rows of sqrt(level - w^2 drop) (- slope w)
-        self._level = np.vstack((c * c, scale2 * (1.0 + rho2)))
-        self._drop = np.vstack(((c * q_from) ** 2, scale2 * q_to**2))
-        self._slope = rho2 / (1.0 + rho2)
+        self._level = np.array((c * c, scale2 * one_rho2))
+        self._drop = np.array(((c * q_from) ** 2, scale2 * q_to**2))
+        self._slope = rho2 / one_rho2
         self._two_ds = 2.0 * ds
         m = ds.size
         self._terms = np.empty((2, m))
-        self._buf = [np.empty(m) for _ in range(2)] + [np.empty(m + 1) for _ in range(2)]
+        self._buf = [np.empty(m) for _ in range(2)] + [np.zeros(m + 1) for _ in range(2)]
         # views made once: numpy takes longer to make a view than to fill 10 elements
         self._rows = (self._terms[0], self._terms[1])
+        self._drop_rows = (self._drop[0], self._drop[1])
         self._cum_tail = self._buf[2][1:]
         self._v_ends = (self._buf[3][1:], self._buf[3][:-1])
-        self._positive = np.empty(m, dtype=bool)
+        # numpy compares with a zero array three times faster than with the scalar 0.0
+        self._zeros = np.zeros((2, m))
+        self._tiny = np.empty(m)
+        self._tiny.fill(_TINY)
 
     def budget(self, w: np.ndarray) -> np.ndarray:
         """beta(w) (n - 1,) [m^2/s^2]: the largest u_{i+1} - u_i segment i allows from u_i = w.
@@ -80,18 +89,19 @@ class _Envelope:
         where c = 2 a_tang_max ds and B = a_rad_max. Returned in a buffer reused by the next call.
         """
         terms, (first, second), (out, tmp) = self._terms, self._rows, self._buf[:2]
-        np.multiply(self._drop, np.multiply(w, w, out=tmp), out=terms)
+        (drop_first, drop_second), ww = self._drop_rows, np.multiply(w, w, out=tmp)
+        np.multiply(drop_first, ww, out=first)  # row by row: faster than broadcasting ww
+        np.multiply(drop_second, ww, out=second)
         np.subtract(self._level, terms, out=terms)
-        np.maximum(terms, 0.0, out=terms)
+        np.maximum(terms, self._zeros, out=terms)
         np.sqrt(terms, out=terms)
         np.subtract(second, np.multiply(self._slope, w, out=tmp), out=second)
         np.minimum(first, second, out=out)
-        return np.maximum(out, 0.0, out=out)
+        return np.maximum(out, self._zeros[0], out=out)
 
     def frozen(self, w0: float, caps: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact solution (a new array) of w_{i+1} = min(caps_{i+1}, w_i + b_i), w_0 = w0."""
-        cum = self._buf[2]
-        cum[0] = 0.0
+        cum = self._buf[2]  # cum[0] stays 0
         np.add.accumulate(b, out=self._cum_tail)  # cumsum, without its Python wrapper
         w = caps - cum
         w[0] = w0
@@ -103,15 +113,15 @@ class _Envelope:
         """Travel time [s] of u = w by the constant-acceleration segment formula (30)."""
         np.sqrt(w, out=self._buf[3])
         vsum = np.add(*self._v_ends, out=self._buf[1])
-        positive = np.greater(vsum, 0.0, out=self._positive)
-        np.divide(self._two_ds, vsum, out=vsum, where=positive)
-        return float(vsum.sum())
+        np.maximum(vsum, self._tiny, out=vsum)
+        np.divide(self._two_ds, vsum, out=vsum)
+        return float(np.add.reduce(vsum))
 
     def solve(
         self, w0: float, caps: np.ndarray, rtol: float, max_iterations: int
     ) -> tuple[np.ndarray, int, float]:
         """The envelope from w0 under caps: (w (n,), frozen solves used, relative time gap)."""
-        upper = self.frozen(w0, caps, self.budget(np.zeros(caps.size - 1)))
+        upper = self.frozen(w0, caps, self.budget(self._zeros[0]))
         t_upper = self.travel_time(upper)
         iterations = 1
         while True:
@@ -122,7 +132,7 @@ class _Envelope:
             if gap <= rtol or iterations >= max_iterations:
                 break
             upper, t_upper = w, t_w
-        if np.any(w > upper):  # the last solve was frozen below: freeze above it once more
+        if (w > upper).any():  # the last solve was frozen below: freeze above it once more
             upper = np.maximum(upper, w)
             w = self.frozen(w0, caps, self.budget(upper[:-1]))
             iterations += 1
@@ -272,10 +282,10 @@ def _checked_grid(
             f"a speed profile needs s and kappa of equal shape (n,), n >= 2, "
             f"got {s.shape} and {kappa.shape}"
         )
-    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(kappa))):
+    if not (np.isfinite(s).all() and np.isfinite(kappa).all()):
         raise PlanningError("s [m] and kappa [1/m] must be finite")
-    ds = np.diff(s)
-    if np.any(ds <= 0.0):
+    ds = s[1:] - s[:-1]  # np.diff's arithmetic, without its Python wrapper
+    if (ds <= 0.0).any():
         raise PlanningError(f"s must be strictly increasing [m], got a step of {ds.min():.3g} m")
     for name, value in (("start speed", start_speed), ("end speed", end_speed)):
         if value is not None and not (math.isfinite(value) and value >= 0.0):
@@ -348,20 +358,23 @@ def speed_profile(
         )
     v = np.sqrt(u)
     vsum = v[1:] + v[:-1]
-    if np.any(vsum <= 0.0):
+    if (vsum <= 0.0).any():
         i = int(np.argmin(vsum))
         raise PlanningError(
             f"the speed profile stops between s = {s[i]:.6g} m and {s[i + 1]:.6g} m: "
             f"the path needs more than {s.size} samples to start and stop on"
         )
-    dt = 2.0 * ds / vsum  # exact for constant acceleration on the segment
-    a = np.diff(u) / (2.0 * ds)
+    t = np.zeros(s.size)
+    np.add.accumulate(2.0 * ds / vsum, out=t[1:])  # exact for constant acceleration on a segment
+    a_tang = np.empty(s.size)
+    np.divide(u[1:] - u[:-1], 2.0 * ds, out=a_tang[:-1])
+    a_tang[-1] = a_tang[-2]
     return SpeedProfile(
         s=s,
         kappa=kappa,
         v=v,
-        t=np.concatenate(([0.0], np.cumsum(dt))),
-        a_tang=np.append(a, a[-1]),
+        t=t,
+        a_tang=a_tang,
         limits=limits,
         start_speed=float(start_speed),
         end_speed=None if end_speed is None else float(end_speed),

@@ -196,6 +196,15 @@ def test_a_goal_speed_out_of_reach_names_the_goal_and_the_reachable_speed():
         speed_profile(s, kappa, Limits(), end_speed=2.5)
 
 
+def test_a_single_segment_from_rest_to_rest_names_the_segment_and_asks_for_more_samples():
+    # its one segment starts and ends at rest: no constant acceleration drives it in finite time
+    with pytest.raises(
+        PlanningError, match=r"stops between s = 0 m and 1 m: .* more than 2 samples"
+    ):
+        speed_profile(np.array([0.0, 1.0]), np.zeros(2), Limits())
+    assert speed_profile(np.array([0.0, 1.0, 2.0]), np.zeros(3), Limits()).travel_time == 2.0
+
+
 @pytest.mark.parametrize(
     ("s", "kappa", "match"),
     [
