@@ -2,12 +2,22 @@
 
 import multiprocessing
 
+import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from hil.report.plot_workers import PlotWorkers
-from hil.report.run_plots import plain_log_labels, plain_power, plot_run
+from hil.report.run_plots import (
+    FIGURES,
+    MINOR_TICKS_AHEAD,
+    TICKS_AHEAD,
+    blank,
+    plain_log_labels,
+    plain_power,
+    plot_run,
+    ticks_ahead,
+)
 from hil.report.trace import TraceRow, TraceWriter
 
 
@@ -61,6 +71,23 @@ def _trace(directory):
                                   0.0, 1.0, 0.0, 1.0, 0.1, 20.0, 20.0, 19.0, 19.5, 3.0, 3.1,
                                   0, 0, 1))  # fmt: skip
     return directory
+
+
+def test_ticks_made_ahead_leave_every_pixel_as_it_was_and_are_all_drawing_needs(tmp_path):
+    here, there = _trace(tmp_path / "here"), _trace(tmp_path / "there")
+    expected = plot_run(here, voltage_max=12.0)
+    blanks = {name: blank(name) for name in FIGURES}
+    for figure in blanks.values():
+        assert len(list(ticks_ahead(figure))) == 2 * np.atleast_1d(figure[1]).size
+    axes = [ax for _, axs in blanks.values() for ax in np.atleast_1d(axs)]
+    written = plot_run(there, voltage_max=12.0, blanks=blanks)
+    for mine, theirs in zip(written, expected, strict=True):
+        assert mine.read_bytes() == theirs.read_bytes(), mine.name
+    made = {(len(ax.xaxis.majorTicks), len(ax.yaxis.majorTicks)) for ax in axes}
+    assert made == {(TICKS_AHEAD, TICKS_AHEAD)}  # drawing made no more
+    assert [len(ax.yaxis.minorTicks) for ax in axes if ax.get_yscale() == "log"] == [
+        MINOR_TICKS_AHEAD
+    ]
 
 
 @pytest.mark.parametrize(

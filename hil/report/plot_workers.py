@@ -5,9 +5,11 @@ default scenario, and a lockstep run keeps one core busy. :class:`PlotWorkers` f
 before the run starts (``hil run`` forks it first of all, before it imports numpy and the rest:
 this module imports nothing heavy); on the core the run leaves free, it imports matplotlib and
 warms it up (fonts, the Agg renderer), then forks one more worker per further share of the figures
-(each inherits the warm matplotlib); each makes its figures and their empty axes
-(:func:`~hil.report.run_plots.blank`) and waits. (Not at a lower priority: on a machine shared
-with other work that would make the user wait for the others' processes.) Once ``trace.csv`` is
+(each inherits the warm matplotlib); each makes its figures, their empty axes
+(:func:`~hil.report.run_plots.blank`) and their ticks
+(:func:`~hil.report.run_plots.ticks_ahead`, until the run is over) and waits. (Not at a lower
+priority: on a machine shared with other work that would make the user wait for the others'
+processes.) Once ``trace.csv`` is
 written, :meth:`PlotWorkers.plot` hands each worker the run, each draws its share of the figures
 of :func:`hil.report.run_plots.plot_run` into them, and the shares are drawn side by side: the
 user waits for the slowest share, not for the import and all four figures.
@@ -19,6 +21,7 @@ here, in the run's process.
 
 from __future__ import annotations
 
+import itertools
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -144,12 +147,16 @@ def _serve(
 
 
 def _draw(connection: Connection, share: tuple[str, ...]) -> None:
-    """Make the blank figures of ``share`` while the run runs, draw them for the run asked for
-    on ``connection`` (once) and send back the files written, or the exception; nothing when it
-    is closed without a job (the run failed or stopped)."""
-    from hil.report.run_plots import blank, plot_run
+    """Make the blank figures of ``share`` and their ticks while the run runs (until the job
+    arrives), draw them for the run asked for on ``connection`` (once) and send back the files
+    written, or the exception; nothing when it is closed without a job (the run failed or
+    stopped)."""
+    from hil.report.run_plots import blank, plot_run, ticks_ahead
 
     blanks = {name: blank(name) for name in share}
+    for _ in itertools.chain.from_iterable(ticks_ahead(b) for b in blanks.values()):
+        if connection.poll():
+            break
     try:
         run_dir, voltage_max = connection.recv()
     except EOFError:

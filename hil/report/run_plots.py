@@ -8,6 +8,7 @@ mathtext, whose parser takes a fifth of a second to build).
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -27,6 +28,12 @@ FIGURES = ("path", "errors", "inputs", "wheels")
 
 #: Each figure's size [in] and number of stacked axes (x shared when more than one).
 _LAYOUTS = {"path": (6, 6, 1), "errors": (8, 8, 4), "inputs": (8, 6, 2), "wheels": (8, 8, 3)}
+#: The axes of each figure whose y axis is log-scaled, by index.
+_LOG_Y = {"errors": (3,)}
+#: Ticks made ahead on every axis, and minor ticks on a log axis: more than a run's figures
+#: draw (8-10 and 24-40 on the built-in scenarios), so that drawing makes none of them.
+TICKS_AHEAD = 12
+MINOR_TICKS_AHEAD = 48
 
 
 def blank(name: str) -> tuple[Figure, Any]:
@@ -34,7 +41,23 @@ def blank(name: str) -> tuple[Figure, Any]:
     makes its figures' blanks while the run runs): the figure and its Axes, or array of Axes."""
     width, height, rows = _LAYOUTS[name]
     fig = figure(width, height)
-    return fig, fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
+    axes = fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
+    for i in _LOG_Y.get(name, ()):
+        axes[i].set_yscale("log")
+    return fig, axes
+
+
+def ticks_ahead(blank: tuple[Figure, Any]) -> Iterator[None]:
+    """Make the tick artists of a :func:`blank` figure that its drawing will use, one axis at a
+    time, yielding after each (a plot worker makes them while the run runs and stops when the
+    run is over). Making a tick is most of what drawing a figure costs in Python; ticks made
+    and never used are not drawn."""
+    for ax in np.atleast_1d(blank[1]):
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.get_major_ticks(TICKS_AHEAD)
+            if axis.get_scale() == "log":
+                axis.get_minor_ticks(MINOR_TICKS_AHEAD)
+            yield
 
 
 def plot_run(
@@ -97,7 +120,7 @@ def _errors_figure(axes: Any, trace: dict[str, np.ndarray]) -> None:
         ax.plot(t, trace[key], lw=1)
         ax.set_ylabel(f"{key} [{unit}]")
         ax.grid(True, alpha=0.3)
-    axes[3].semilogy(t, np.maximum(position_error(trace), 1e-9), lw=1)
+    axes[3].plot(t, np.maximum(position_error(trace), 1e-9), lw=1)  # a log axis (_LOG_Y)
     plain_log_labels(axes[3])
     axes[3].set(ylabel="|position error| [m]", xlabel="t [s]")
     axes[3].grid(True, alpha=0.3, which="both")
