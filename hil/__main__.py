@@ -1,7 +1,5 @@
 """``python -m hil`` is the ``hil`` command."""
 
-import sys
+from hil.cli.main import cli
 
-from hil.cli.main import main
-
-sys.exit(main())
+cli()

@@ -160,6 +160,28 @@ def test_no_plots_writes_everything_but_the_plots(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
+def test_the_command_exits_with_every_output_as_a_run_in_this_process_writes_it(tmp_path):
+    # the hil command exits without the interpreter's closing collections (hil.cli.main.cli)
+    from importlib.metadata import entry_points
+
+    from hil.cli.main import main
+
+    (script,) = entry_points(group="console_scripts", name="hil")
+    assert script.value == "hil.cli.main:cli"
+    args = ("run", "paper-fig4", "--duration", "2", "--no-plots", "--quiet", "--out")
+    result = hil(*args, str(tmp_path / "command"))
+    assert result.returncode == 0, result.stderr
+    assert main([*args, str(tmp_path / "here")]) == 0
+    for name in ("frames.blf", "trace.csv", "scenario.toml"):
+        assert (tmp_path / "command" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+    ours, theirs = (
+        json.loads((tmp_path / d / "summary.json").read_text()) for d in ("command", "here")
+    )
+    assert {k: v for k, v in ours.items() if "time" not in k and k != "realtime_factor"} == {
+        k: v for k, v in theirs.items() if "time" not in k and k != "realtime_factor"
+    }
+
+
 def test_every_commands_help_is_plain_text():
     from hil.cli.main import build_parser, command_modules
 

@@ -12,12 +12,14 @@ argument, bad file, infeasible request), 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import pkgutil
 import signal
 import sys
 import threading
+from typing import NoReturn
 
 from hil.cli.options import OneLineParser
 from hil.errors import HilError
@@ -109,5 +111,18 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+def cli() -> NoReturn:
+    """The ``hil`` command and ``python -m hil``: :func:`main`, then the exit with its code.
+
+    Before it, every object left is frozen (:func:`gc.freeze`): the interpreter's collections
+    at exit would otherwise walk every object numpy, PyBullet, cantools and the rest made, for
+    50 ms and more, in a process that is over. Every output is closed by then (each command
+    writes in ``with`` blocks, also on errors and signals); objects still in reference cycles
+    are not finalised, which Python does not promise at exit either."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()
