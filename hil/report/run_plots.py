@@ -41,7 +41,7 @@ def blank(name: str) -> tuple[Figure, Any]:
     makes its figures' blanks while the run runs): the figure and its Axes, or array of Axes."""
     width, height, rows = _LAYOUTS[name]
     fig = figure(width, height)
-    axes = fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
+    axes: Any = fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
     for i in _LOG_Y.get(name, ()):
         axes[i].set_yscale("log")
     return fig, axes
