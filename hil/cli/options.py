@@ -10,8 +10,6 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from hil.scenario.toml_io import toml_value
-
 
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line (no usage dump) and exit with code 2."""
@@ -55,6 +53,7 @@ def warning_printer(command: str) -> Callable[[str], None]:
 def scenario_overrides(args: argparse.Namespace, options: Mapping[str, str]) -> list[str]:
     """``--set`` items (``args.overrides``), then each of ``options`` (option name -> scenario
     key, e.g. ``{"seed": "run.seed"}``) that was given, as an override of its key."""
+    from hil.scenario.toml_io import toml_value  # here: hil --help needs no TOML machinery
 
     given = ((key, getattr(args, name, None)) for name, key in options.items())
     own = [f"{key}={toml_value(value)}" for key, value in given if value is not None]
