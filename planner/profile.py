@@ -68,16 +68,17 @@ class _Envelope:
         self._two_ds = 2.0 * ds
         m = ds.size
         self._terms = np.empty((2, m))
-        self._buf = [np.empty(m) for _ in range(2)] + [np.zeros(m + 1) for _ in range(2)]
+        # two of (n - 1,), then the running sum of the budgets (its first element stays 0) and
+        # the speeds, of (n,)
+        self._buf = [np.empty(m), np.empty(m), np.zeros(m + 1), np.empty(m + 1)]
         # views made once: numpy takes longer to make a view than to fill 10 elements
         self._rows = (self._terms[0], self._terms[1])
         self._drop_rows = (self._drop[0], self._drop[1])
         self._cum_tail = self._buf[2][1:]
         self._v_ends = (self._buf[3][1:], self._buf[3][:-1])
-        # numpy compares with a zero array three times faster than with the scalar 0.0
+        # np.maximum is three times faster against an array of zeros than against the scalar 0.0
         self._zeros = np.zeros((2, m))
-        self._tiny = np.empty(m)
-        self._tiny.fill(_TINY)
+        self._tiny = np.full(m, _TINY)
 
     def budget(self, w: np.ndarray) -> np.ndarray:
         """beta(w) (n - 1,) [m^2/s^2]: the largest u_{i+1} - u_i segment i allows from u_i = w.
@@ -101,7 +102,7 @@ class _Envelope:
 
     def frozen(self, w0: float, caps: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact solution (a new array) of w_{i+1} = min(caps_{i+1}, w_i + b_i), w_0 = w0."""
-        cum = self._buf[2]  # cum[0] stays 0
+        cum = self._buf[2]
         np.add.accumulate(b, out=self._cum_tail)  # cumsum, without its Python wrapper
         w = caps - cum
         w[0] = w0

@@ -4,15 +4,15 @@ Importing matplotlib and drawing the first figure take longer than a lockstep ru
 default scenario, and a lockstep run keeps one core busy. :class:`PlotWorkers` forks a worker
 before the run starts (``hil run`` forks it first of all, before it imports numpy and the rest:
 this module imports nothing heavy); on the core the run leaves free, it imports matplotlib and
-warms it up (fonts, the Agg renderer), then forks one more worker per further share of the figures
-(each inherits the warm matplotlib); each makes its figures, their empty axes
-(:func:`~hil.report.run_plots.blank`) and their ticks
-(:func:`~hil.report.run_plots.ticks_ahead`, until the run is over) and waits. (Not at a lower
-priority: on a machine shared with other work that would make the user wait for the others'
-processes.) Once ``trace.csv`` is
-written, :meth:`PlotWorkers.plot` hands each worker the run, each draws its share of the figures
-of :func:`hil.report.run_plots.plot_run` into them, and the shares are drawn side by side: the
-user waits for the slowest share, not for the import and all four figures.
+warms it up (fonts, the Agg renderer), then forks one more worker per further share of the
+figures (each inherits the warm matplotlib); each makes its figures, their empty axes
+(:func:`~hil.report.run_plots.blank`) and, until the run is over, their ticks
+(:func:`~hil.report.run_plots.ticks_ahead`), and waits. (Not at a lower priority: on a machine
+shared with other work that would make the user wait for the others' processes.) Once
+``trace.csv`` is written, :meth:`PlotWorkers.plot` hands each worker the run, each draws its
+share of the figures of :func:`hil.report.run_plots.plot_run` into them, and the shares are
+drawn side by side: the user waits for the slowest share, not for the import and all four
+figures.
 
 Where processes cannot be forked (no ``fork`` start method), the plots are drawn in this
 process, as :func:`~hil.report.run_plots.plot_run` does. A worker that fails raises its error
