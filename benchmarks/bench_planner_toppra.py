@@ -9,9 +9,9 @@ stage, like our segment formula) and collocation (at its start only) are run. Tr
 the constant-acceleration segment formula on the grid for both.
 
 Prints per path and grid size: travel times and their relative difference, compute times (our
-``speed_profile``, median of :data:`OURS_RUNS` runs before each of toppra's, so that both are
-timed under the same load; toppra's constraint setup + ``compute_parameterization``, median of
-``--repeats``) and the speed-up.
+``speed_profile``, median of all its runs, :data:`OURS_RUNS` before each of toppra's, so that
+both are timed under the same load; toppra's constraint setup + ``compute_parameterization``,
+median of ``--repeats``) and the speed-up.
 Targets: our travel time <= toppra's + 0.1 %, our compute >= 50x faster.
 
 Run: ``python benchmarks/bench_planner_toppra.py [--samples N ...] [--facets K] [--repeats R]``

@@ -37,8 +37,11 @@ import numpy as np
 from hil.errors import PlanningError
 from planner.limits import Limits
 
-#: Below the sum of two speeds from any positive u (sqrt of the least double is 2.2e-162 m/s):
-#: a segment that starts and ends at rest takes 2 ds / _TINY, about forever, instead of 1/0.
+#: [m/s] Below the sum of two speeds from any positive u (sqrt of the least double is
+#: 2.2e-162 m/s), the floor of that sum in the travel time: only a segment that starts and ends
+#: at rest meets it, and takes 2 ds / _TINY rather than a division by zero. Such a segment
+#: (counted as 0 s before the floor replaced a mask) arises only on grids that end in
+#: PlanningError: two adjacent caps of 0, or steps below 1e-162 m.
 _TINY = 1e-162
 
 
@@ -78,6 +81,7 @@ class _Envelope:
         self._v_ends = (self._buf[3][1:], self._buf[3][:-1])
         # np.maximum is three times faster against an array of zeros than against the scalar 0.0
         self._zeros = np.zeros((2, m))
+        self._zero_row = self._zeros[0]
         self._tiny = np.full(m, _TINY)
 
     def budget(self, w: np.ndarray) -> np.ndarray:
@@ -98,7 +102,7 @@ class _Envelope:
         np.sqrt(terms, out=terms)
         np.subtract(second, np.multiply(self._slope, w, out=tmp), out=second)
         np.minimum(first, second, out=out)
-        return np.maximum(out, self._zeros[0], out=out)
+        return np.maximum(out, self._zero_row, out=out)
 
     def frozen(self, w0: float, caps: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact solution (a new array) of w_{i+1} = min(caps_{i+1}, w_i + b_i), w_0 = w0."""
@@ -122,7 +126,7 @@ class _Envelope:
         self, w0: float, caps: np.ndarray, rtol: float, max_iterations: int
     ) -> tuple[np.ndarray, int, float]:
         """The envelope from w0 under caps: (w (n,), frozen solves used, relative time gap)."""
-        upper = self.frozen(w0, caps, self.budget(self._zeros[0]))
+        upper = self.frozen(w0, caps, self.budget(self._zero_row))
         t_upper = self.travel_time(upper)
         iterations = 1
         while True:

@@ -162,12 +162,13 @@ def test_no_plots_writes_everything_but_the_plots(tmp_path):
 
 def test_the_command_exits_with_every_output_as_a_run_in_this_process_writes_it(tmp_path):
     # the hil command exits without the interpreter's closing collections (hil.cli.main.cli)
-    from importlib.metadata import entry_points
+    import tomllib
+    from pathlib import Path
 
     from hil.cli.main import main
 
-    (script,) = entry_points(group="console_scripts", name="hil")
-    assert script.value == "hil.cli.main:cli"
+    pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
+    assert pyproject["project"]["scripts"]["hil"] == "hil.cli.main:cli"
     args = ("run", "paper-fig4", "--duration", "2", "--no-plots", "--quiet", "--out")
     result = hil(*args, str(tmp_path / "command"))
     assert result.returncode == 0, result.stderr

@@ -1,5 +1,6 @@
 """The run plots: every figure drawn from a written trace, log labels in plain text."""
 
+import itertools
 import multiprocessing
 
 import numpy as np
@@ -73,21 +74,24 @@ def _trace(directory):
     return directory
 
 
-def test_ticks_made_ahead_leave_every_pixel_as_it_was_and_are_all_drawing_needs(tmp_path):
+@pytest.mark.parametrize("steps", [None, 3], ids=["all", "stopped-early"])
+def test_ticks_made_ahead_leave_every_pixel_as_it_was_and_are_all_drawing_needs(tmp_path, steps):
     here, there = _trace(tmp_path / "here"), _trace(tmp_path / "there")
     expected = plot_run(here, voltage_max=12.0)
     blanks = {name: blank(name) for name in FIGURES}
-    for figure in blanks.values():
-        assert len(list(ticks_ahead(figure))) == 2 * np.atleast_1d(figure[1]).size
+    for figure in blanks.values():  # a worker whose job arrives after `steps` axes stops there
+        for _ in itertools.islice(ticks_ahead(figure), steps):
+            pass
     axes = [ax for _, axs in blanks.values() for ax in np.atleast_1d(axs)]
     written = plot_run(there, voltage_max=12.0, blanks=blanks)
     for mine, theirs in zip(written, expected, strict=True):
         assert mine.read_bytes() == theirs.read_bytes(), mine.name
-    made = {(len(ax.xaxis.majorTicks), len(ax.yaxis.majorTicks)) for ax in axes}
-    assert made == {(TICKS_AHEAD, TICKS_AHEAD)}  # drawing made no more
-    assert [len(ax.yaxis.minorTicks) for ax in axes if ax.get_yscale() == "log"] == [
-        MINOR_TICKS_AHEAD
-    ]
+    if steps is None:
+        made = {(len(ax.xaxis.majorTicks), len(ax.yaxis.majorTicks)) for ax in axes}
+        assert made == {(TICKS_AHEAD, TICKS_AHEAD)}  # drawing made no more
+        assert [len(ax.yaxis.minorTicks) for ax in axes if ax.get_yscale() == "log"] == [
+            MINOR_TICKS_AHEAD
+        ]
 
 
 @pytest.mark.parametrize(

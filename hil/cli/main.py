@@ -113,12 +113,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def cli() -> NoReturn:
     """The ``hil`` command and ``python -m hil``: :func:`main`, then the exit with its code.
+    The entry point only: it ends the process (call :func:`main` from Python instead).
 
-    Before it, every object left is frozen (:func:`gc.freeze`): the interpreter's collections
-    at exit would otherwise walk every object numpy, PyBullet, cantools and the rest made, for
-    50 ms and more, in a process that is over. Every output is closed by then (each command
-    writes in ``with`` blocks, also on errors and signals); objects still in reference cycles
-    are not finalised, which Python does not promise at exit either."""
+    Before the exit, every object left is frozen (:func:`gc.freeze`): the interpreter's
+    collections at exit would otherwise walk every object numpy, PyBullet, cantools and the rest
+    made, 55-60 ms of a ``hil run``, in a process that is over. Every output is closed by then
+    (each command writes in ``with`` blocks, also on errors and signals); objects still in
+    reference cycles are not finalised, which Python does not promise at exit either.
+    (``--help``, usage errors and tracebacks leave from inside :func:`main`, unfrozen.)"""
     code = main()
     gc.freeze()
     sys.exit(code)

@@ -31,14 +31,17 @@ _LAYOUTS = {"path": (6, 6, 1), "errors": (8, 8, 4), "inputs": (8, 6, 2), "wheels
 #: The axes of each figure whose y axis is log-scaled, by index.
 _LOG_Y = {"errors": (3,)}
 #: Ticks made ahead on every axis, and minor ticks on a log axis: more than a run's figures
-#: draw (8-10 and 24-40 on the built-in scenarios), so that drawing makes none of them.
+#: draw (8-11 and 24-40 on the built-in scenarios), so that drawing makes none of them; the
+#: minor ticks a batch at a time.
 TICKS_AHEAD = 12
 MINOR_TICKS_AHEAD = 48
+MINOR_TICKS_BATCH = 12
 
 
 def blank(name: str) -> tuple[Figure, Any]:
-    """Figure ``name`` of :data:`FIGURES` with its axes and nothing drawn yet (a plot worker
-    makes its figures' blanks while the run runs): the figure and its Axes, or array of Axes."""
+    """Figure ``name`` of :data:`FIGURES` with its axes, log-scaled where :data:`_LOG_Y` says,
+    and nothing drawn yet (a plot worker makes its figures' blanks while the run runs): the
+    figure and its Axes, or array of Axes."""
     width, height, rows = _LAYOUTS[name]
     fig = figure(width, height)
     axes: Any = fig.subplots() if rows == 1 else fig.subplots(rows, 1, sharex=True)
@@ -49,15 +52,18 @@ def blank(name: str) -> tuple[Figure, Any]:
 
 def ticks_ahead(blank: tuple[Figure, Any]) -> Iterator[None]:
     """Make the tick artists of a :func:`blank` figure that its drawing will use, one axis at a
-    time, yielding after each (a plot worker makes them while the run runs and stops when the
-    run is over). Making ticks is the largest share of what drawing a figure costs in Python
-    (about 40 %); ticks made and never used are not drawn."""
+    time (a log axis' minor ticks :data:`MINOR_TICKS_BATCH` at a time), yielding after each
+    (a plot worker makes them while the run runs and stops when the run is over). Making ticks
+    is the largest share of what drawing a figure costs in Python (about 40 %); ticks made and
+    never used are not drawn."""
     for ax in np.atleast_1d(blank[1]):
         for axis in (ax.xaxis, ax.yaxis):
             axis.get_major_ticks(TICKS_AHEAD)
-            if axis.get_scale() == "log":
-                axis.get_minor_ticks(MINOR_TICKS_AHEAD)
             yield
+            if axis.get_scale() == "log":
+                for made in range(MINOR_TICKS_BATCH, MINOR_TICKS_AHEAD + 1, MINOR_TICKS_BATCH):
+                    axis.get_minor_ticks(made)
+                    yield
 
 
 def plot_run(
