@@ -369,10 +369,11 @@ def speed_profile(
             f"the speed profile stops between s = {s[i]:.6g} m and {s[i + 1]:.6g} m: "
             f"the path needs more than {s.size} samples to start and stop on"
         )
+    two_ds = 2.0 * ds
     t = np.zeros(s.size)
-    np.add.accumulate(2.0 * ds / vsum, out=t[1:])  # exact for constant acceleration on a segment
+    np.add.accumulate(two_ds / vsum, out=t[1:])  # exact for constant acceleration on a segment
     a_tang = np.empty(s.size)
-    np.divide(u[1:] - u[:-1], 2.0 * ds, out=a_tang[:-1])
+    np.divide(u[1:] - u[:-1], two_ds, out=a_tang[:-1])
     a_tang[-1] = a_tang[-2]
     return SpeedProfile(
         s=s,

@@ -50,13 +50,13 @@ def blank(name: str) -> tuple[Figure, Any]:
     return fig, axes
 
 
-def ticks_ahead(blank: tuple[Figure, Any]) -> Iterator[None]:
+def ticks_ahead(figure_axes: tuple[Figure, Any]) -> Iterator[None]:
     """Make the tick artists of a :func:`blank` figure that its drawing will use, one axis at a
     time (a log axis' minor ticks :data:`MINOR_TICKS_BATCH` at a time), yielding after each
     (a plot worker makes them while the run runs and stops when the run is over). Making ticks
     is the largest share of what drawing a figure costs in Python (about 40 %); ticks made and
     never used are not drawn."""
-    for ax in np.atleast_1d(blank[1]):
+    for ax in np.atleast_1d(figure_axes[1]):
         for axis in (ax.xaxis, ax.yaxis):
             axis.get_major_ticks(TICKS_AHEAD)
             yield
