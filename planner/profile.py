@@ -71,14 +71,18 @@ class _Envelope:
         self._two_ds = 2.0 * ds
         m = ds.size
         self._terms = np.empty((2, m))
-        # two of (n - 1,), then the running sum of the budgets (its first element stays 0) and
-        # the speeds, of (n,)
-        self._buf = [np.empty(m), np.empty(m), np.zeros(m + 1), np.empty(m + 1)]
+        # reused outputs: the budgets (n - 1,); a scratch (n - 1,) for w^2 and slope w in the
+        # budget and for the speed sums in the travel time; the running sum of the budgets (n,),
+        # its first element staying 0; the speeds (n,)
+        self._budgets = np.empty(m)
+        self._scratch = np.empty(m)
+        self._cum = np.zeros(m + 1)
+        self._speeds = np.empty(m + 1)
         # views made once: numpy takes longer to make a view than to fill 10 elements
         self._rows = (self._terms[0], self._terms[1])
         self._drop_rows = (self._drop[0], self._drop[1])
-        self._cum_tail = self._buf[2][1:]
-        self._v_ends = (self._buf[3][1:], self._buf[3][:-1])
+        self._cum_tail = self._cum[1:]
+        self._v_ends = (self._speeds[1:], self._speeds[:-1])
         # np.maximum is three times faster against an array of zeros than against the scalar 0.0
         self._zeros = np.zeros((2, m))
         self._zero_row = self._zeros[0]
@@ -93,7 +97,8 @@ class _Envelope:
         (c sqrt(1 + rho^2 - (w k_to / B)^2) - rho^2 w) / (1 + rho^2) with rho = c k_to / B,
         where c = 2 a_tang_max ds and B = a_rad_max. Returned in a buffer reused by the next call.
         """
-        terms, (first, second), (out, tmp) = self._terms, self._rows, self._buf[:2]
+        terms, (first, second) = self._terms, self._rows
+        out, tmp = self._budgets, self._scratch
         (drop_first, drop_second), ww = self._drop_rows, np.multiply(w, w, out=tmp)
         np.multiply(drop_first, ww, out=first)  # row by row: faster than broadcasting ww
         np.multiply(drop_second, ww, out=second)
@@ -106,7 +111,7 @@ class _Envelope:
 
     def frozen(self, w0: float, caps: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact solution (a new array) of w_{i+1} = min(caps_{i+1}, w_i + b_i), w_0 = w0."""
-        cum = self._buf[2]
+        cum = self._cum
         np.add.accumulate(b, out=self._cum_tail)  # cumsum, without its Python wrapper
         w = caps - cum
         w[0] = w0
@@ -116,8 +121,8 @@ class _Envelope:
 
     def travel_time(self, w: np.ndarray) -> float:
         """Travel time [s] of u = w by the constant-acceleration segment formula (30)."""
-        np.sqrt(w, out=self._buf[3])
-        vsum = np.add(*self._v_ends, out=self._buf[1])
+        np.sqrt(w, out=self._speeds)
+        vsum = np.add(*self._v_ends, out=self._scratch)
         np.maximum(vsum, self._tiny, out=vsum)
         np.divide(self._two_ds, vsum, out=vsum)
         return float(np.add.reduce(vsum))
