@@ -110,13 +110,13 @@ def loop(
     with ExitStack() as stack:
         node = build_node(scenario, ROLES, lambda: lockstep_bus(channel), stack,
                           out / f"frames.{scenario.log.frames}")  # fmt: skip
-        if torques is not None:
-            _record_torques(node.plant, scenario, torques)
         trace = TraceWriter(stack.enter_context(open(out / "trace.csv", "w")), TraceRow, keep=True)
         row = trace_rows(node, [trace.append])
         tasks = []
         for task in node.tasks():
             run = task.run
+            if task.name == "plant" and torques is not None:
+                run = _recording_torques(run, node.plant, scenario, torques)
             if task.name == "tracker":
                 run = _then(run, row, spent if timed else None)
             elif timed:
@@ -130,20 +130,22 @@ def loop(
         return wall, cpu, spent, None if node.plant is None else node.plant.pose()
 
 
-def _record_torques(plant: Plant, scenario: Scenario, torques: list) -> None:
-    """Make each ``plant.step()`` append its wheel torques ``G k_t i - b w`` [N m] (the speed
-    ``w`` read before the step, as the plant's motor model uses it) to ``torques``."""
+def _recording_torques(
+    run: Callable[[float], None], plant: Plant, scenario: Scenario, torques: list
+) -> Callable[[float], None]:
+    """The plant task ``run`` (one ``plant.step()``), appending after each step its wheel
+    torques ``G k_t i - b w`` [N m] (the speed ``w`` read before the step, as the plant's motor
+    model uses it) to ``torques``. It wraps the task rather than replacing the plant's method."""
     motor = scenario.robot.motor
     per_amp, viscous = motor.k_t * motor.gear_ratio, motor.viscous_friction
-    step = plant.step
 
-    def recording_step() -> None:
+    def recording(now: float) -> None:
         w_left, w_right = plant.wheel_speeds()
-        step()
+        run(now)
         i_left, i_right = plant.motor_currents()
         torques.append((per_amp * i_left - viscous * w_left, per_amp * i_right - viscous * w_right))
 
-    plant.step = recording_step
+    return recording
 
 
 def _timer(run: Callable[[float], None], spent: dict[str, float], name: str):
