@@ -3,6 +3,7 @@ least every :data:`~hil.can.recorder.FLUSH_INTERVAL`, BLF containers and header 
 every frame older than about a second reads back; lockstep logs are never flushed by time, so
 their bytes stay reproducible."""
 
+import re
 import shutil
 import signal
 import subprocess
@@ -15,6 +16,7 @@ import pytest
 from helpers import wait_until
 
 from hil.can.recorder import FLUSH_INTERVAL, FORMATS, Recorder
+from hil.logs.errors import LogWarning
 from hil.logs.reader import read_frames
 from hil.scenario.loader import load_scenario
 from hil.sim.run import run_lockstep
@@ -28,6 +30,15 @@ FLUSHED = tuple(suffix for suffix in FORMATS if suffix != ".mf4")
 
 def _hil(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "hil", *args], text=True, **kwargs)
+
+
+def _read_killed(path, suffix):
+    """``read_frames`` of a log whose writer was killed: an .asc has no footer yet, and the
+    reader says, naming the file, that it may be cut short."""
+    if suffix != ".asc":
+        return read_frames(path)
+    with pytest.warns(LogWarning, match=rf"^{re.escape(str(path))}: no 'End TriggerBlock' line"):
+        return read_frames(path)
 
 
 def _message(k, t=None):
@@ -45,7 +56,7 @@ def test_a_flushed_log_whose_writer_never_stopped_reads_back_whole(tmp_path, suf
         recorder.flush()
         # the file as a kill -9 would leave it now: the writer never stopped
         shutil.copy(path, tmp_path / f"killed{suffix}")
-    frames, _ = read_frames(tmp_path / f"killed{suffix}")  # an .asc has no footer yet
+    frames, _ = _read_killed(tmp_path / f"killed{suffix}", suffix)
     assert [bytes(m.data) for m in frames] == [bytes(_message(k).data) for k in range(300)]
     # ASC reads back relative to its header's date; the others keep Unix time
     first = 0.0 if suffix == ".asc" else start
@@ -89,7 +100,7 @@ def test_hil_record_killed_keeps_every_frame_older_than_a_second(tmp_path, serve
             time.sleep(0.025)
         killed_at = _kill(record)
     assert record.returncode == -signal.SIGKILL
-    frames, _ = read_frames(out)  # a text log may end in a cut line, an .asc has no footer
+    frames, _ = _read_killed(out, suffix)  # a text log may also end in a cut line
     old = [data for t, data in sent if t < killed_at - OLDER_THAN]
     assert len(old) > 60
     assert [bytes(m.data) for m in frames[: len(old)]] == old
