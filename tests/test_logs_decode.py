@@ -189,3 +189,18 @@ def test_plot_groups_signals_by_unit_and_draws_the_decoded_values(log, tmp_path,
     assert main(["plot", str(log), "--signals", "WheelFeedback.Speed*", "--out", str(out)]) == 0
     assert out.stat().st_size > 0
     assert capsys.readouterr().out.startswith(f"2 signals from 2 frames plotted to {out}")
+
+
+def test_hil_decode_keeps_an_existing_csv_and_never_writes_over_its_log(log, tmp_path, capsys):
+    out = tmp_path / "signals.csv"
+    out.write_text("mine\n")
+    assert main(["decode", str(log), "--csv", str(out)]) == 2
+    assert out.read_text() == "mine\n"
+    err = capsys.readouterr().err
+    assert f"{out}: the CSV exists; choose another name, or add --force to overwrite it" in err
+    assert main(["decode", str(log), "--csv", str(out), "--force"]) == 0
+    assert out.read_text().startswith("t,message,")
+    recorded = log.read_bytes()
+    assert main(["decode", str(log), "--csv", str(log), "--force"]) == 2
+    assert log.read_bytes() == recorded
+    assert f"--csv {log}: is the file being read ({log}); choose another" in capsys.readouterr().err

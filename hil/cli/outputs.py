@@ -107,9 +107,9 @@ def claim_directory(path: Path, force: bool, prog: str) -> None:
           file=sys.stderr)  # fmt: skip
 
 
-def new_log_file(path: Path, force: bool) -> None:
-    """Check that log file ``path`` may be written: its directory exists, and it does not
-    (or ``force``: it is a file, to be overwritten).
+def new_log_file(path: Path, force: bool, what: str = "log") -> None:
+    """Check that file ``path`` (a ``what``: a log, a CSV) may be written: its directory
+    exists, and it does not (or ``force``: it is a file, to be overwritten).
 
     Raises
     ------
@@ -118,10 +118,22 @@ def new_log_file(path: Path, force: bool) -> None:
     """
     parent = path.parent
     if not parent.is_dir():
-        raise OutputError(f"{path}: no such directory {str(parent)!r} to write the log in")
+        raise OutputError(f"{path}: no such directory {str(parent)!r} to write the {what} in")
     if path.is_dir():
-        raise OutputError(f"{path}: is a directory, expected a log file")
+        raise OutputError(f"{path}: is a directory, expected a {what} file")
     if path.exists() and not force:
         raise OutputError(
-            f"{path}: the log exists; choose another name, or add --force to overwrite it"
+            f"{path}: the {what} exists; choose another name, or add --force to overwrite it"
         )
+
+
+def not_the_input(output: Path, source: Path, option: str) -> None:
+    """Refuse to write ``output`` over ``source``, the file being read (even with --force).
+
+    Raises
+    ------
+    OutputError
+        Both name the same file.
+    """
+    if output.exists() and source.exists() and output.samefile(source):
+        raise OutputError(f"{option} {output}: is the file being read ({source}); choose another")

@@ -1,7 +1,8 @@
 """``hil decode LOG``: every frame's signals decoded with the DBC, printed or written as CSV.
 
 One line per frame on stdout (time [s], message, ``Signal=value unit``), or with ``--csv OUT`` one
-row per frame and one column per selected signal. ``--signals`` selects ``Message.Signal`` names
+row per frame and one column per selected signal (an existing OUT is kept unless ``--force``;
+the LOG is never overwritten). ``--signals`` selects ``Message.Signal`` names
 by glob (``WheelFeedback.*``, ``*.Speed*``; repeatable or comma-separated). Frames are decoded as
 the ECUs receive them: one the ECUs reject by its E2E protection is marked ``-- rejected: E2E
 REASON`` (and left out of the CSV); a frame that is not a message of the DBC (FD, remote, error,
@@ -25,6 +26,7 @@ from hil.cli.options import (
     output_path,
     warning_printer,
 )
+from hil.cli.outputs import add_force_option, new_log_file, not_the_input
 
 LOG_HELP = "a frame log, in any format python-can reads by suffix (.blf, .asc, .log, .csv, ...)"
 
@@ -40,6 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--csv", type=output_path, metavar="OUT", help="write a CSV file instead of printing"
     )
+    add_force_option(p, "the --csv OUT")
     add_log_scenario_options(p)
     p.set_defaults(run=run)
 
@@ -65,6 +68,9 @@ def run(args: argparse.Namespace) -> int:
     from hil.sim.node import bus_contract
 
     check_format(args.log)
+    if args.csv is not None:
+        not_the_input(args.csv, args.log, "--csv")
+        new_log_file(args.csv, args.force, "CSV")
     codec = bus_contract(log_scenario(args, args.log))
     selection = SignalSelection(codec, signal_patterns(args))
     decoder = Decoder(codec, selection)
