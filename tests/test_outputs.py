@@ -48,7 +48,10 @@ def test_a_run_that_cannot_start_leaves_nothing_and_the_retry_needs_no_force(tmp
     unplannable = ["--set", "reference.plan.start_speed=5"]  # more than v_max: no reference
     short = ["run", "--duration", "0.5", "--quiet", "--no-plots"]
     _one_line_error(hil(*short, *unplannable, "--out", str(out)), "start speed 5 m/s")
-    assert list(out.iterdir()) == []  # no scenario.toml, no empty frames.blf
+    assert not out.exists()  # made for the run, dropped with it: no scenario.toml, no frames.blf
+    out.mkdir()
+    _one_line_error(hil(*short, *unplannable, "--out", str(out)), "start speed 5 m/s")
+    assert list(out.iterdir()) == []  # the user's own (empty) directory stays
     retry = hil(*short, "--out", str(out))
     assert retry.returncode == 0, retry.stderr
     assert (out / "summary.json").is_file()
@@ -62,6 +65,27 @@ def test_force_does_not_empty_a_directory_hil_did_not_write(tmp_path):
     result = hil("run", "paper-fig4", "--duration", "0.5", "--out", str(tmp_path), "--force")
     _one_line_error(result, "not a directory hil wrote", "refusing to empty it")
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_force_empties_no_directory_that_holds_the_users_files_or_the_scenario_run(tmp_path):
+    out = tmp_path / "run"
+    short = ["run", "paper-fig4", "--duration", "0.2", "--quiet", "--out", str(out)]
+    assert hil(*short).returncode == 0
+    (out / "notes.md").write_text("mine")
+    (out / "data").mkdir()
+    before = sorted(p.name for p in out.iterdir())
+    result = hil(*short, "--force")
+    _one_line_error(result, f"{out}: holds files hil did not write (data, notes.md)", "--force")
+    assert sorted(p.name for p in out.iterdir()) == before
+    (out / "notes.md").unlink()
+    (out / "data").rmdir()
+    # its own scenario.toml, edited by hand, run into the directory it lives in
+    scenario = out / "scenario.toml"
+    edited = scenario.read_text() + "# my note\n"
+    scenario.write_text(edited)
+    result = hil("run", str(scenario), "--quiet", "--out", str(out), "--force")
+    _one_line_error(result, f"{out}: holds {scenario}, which this command reads")
+    assert scenario.read_text() == edited
 
 
 def test_an_empty_or_missing_out_directory_is_fine_and_a_file_is_refused(tmp_path):

@@ -51,9 +51,9 @@ def test_an_existing_sweep_is_not_overwritten_unless_force(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the directory is not empty" in err and "--force" in err
     assert (out / "sweep.csv").read_bytes() == before
-    (out / "stale.png").write_bytes(b"")  # a plot of the earlier sweep
+    (out / "vs_sensor.sigma_xy.png").write_bytes(b"")  # a plot of an earlier sweep
     assert main([*argv, "--quiet", "--no-plots", "--force"]) == 0
-    assert not (out / "stale.png").exists() and (out / "sweep.csv").is_file()
+    assert not (out / "vs_sensor.sigma_xy.png").exists() and (out / "sweep.csv").is_file()
 
 
 def test_summary_line_names_the_runs_and_the_executor(tmp_path, capsys):

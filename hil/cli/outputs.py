@@ -1,19 +1,22 @@
 """Where the sub-commands write: run directories and log files that never mix with old ones.
 
 A run directory given with ``--out`` must be missing or empty; one that holds a previous run is
-refused unless ``--force``, which empties it first (only a directory ``hil`` wrote: one holding
-a :data:`MARKERS` file). A default run directory is ``runs/<stem>-<local time>``, made unique
-(``-2``, ``-3``, ...) when another run started in the same second. A log file must not exist
-(unless ``--force``, which overwrites it) and its directory must.
+refused unless ``--force``, which empties it first: only a directory ``hil`` wrote (one holding
+a :data:`MARKERS` file) that holds nothing but what ``hil`` writes (:data:`OUTPUTS`), and never
+one holding the scenario file being run. A default run directory is
+``runs/<stem>-<local time>``, made unique (``-2``, ``-3``, ...) when another run started in the
+same second. A log file must not exist (unless ``--force``, which overwrites it) and its
+directory must.
 """
 
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import shutil
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -24,18 +27,29 @@ from hil.errors import OutputError
 #: ``--force`` may empty.
 MARKERS = ("scenario.toml", "summary.json", "sweep.csv", "sweep.json")
 
+#: What ``hil`` writes in a run directory (name patterns): a run's and a node's files, their
+#: frame log and plots, a sweep's table, report, plots and ``runs/`` folder. ``--force``
+#: removes these and refuses to touch a directory that holds anything else.
+OUTPUTS = (
+    *MARKERS, "trace.csv", "truth.csv", "frames.*", "run.mcap", "path.png", "errors.png",
+    "inputs.png", "wheels.png", "hist_rms_error.png", "vs_*.png", "runs",
+)  # fmt: skip
+
 
 def add_force_option(p: argparse.ArgumentParser | Any, what: str) -> None:
     """``--force``: replace what ``what`` names when it exists."""
     p.add_argument("--force", action="store_true", help=f"replace {what} if it exists")
 
 
-def run_directory(requested: Path | None, stem: str, force: bool, prog: str) -> Path:
-    """The directory a run writes to: ``requested`` (see :func:`claim_directory`), or a fresh
-    ``runs/<stem>-<time>`` (see :func:`fresh_directory`) when None."""
+def run_directory(
+    requested: Path | None, stem: str, force: bool, prog: str, inputs: Sequence[Path] = ()
+) -> Path:
+    """The directory a run writes to: ``requested`` (see :func:`claim_directory`, ``inputs``
+    the files the command reads), or a fresh ``runs/<stem>-<time>`` (see
+    :func:`fresh_directory`) when None."""
     if requested is None:
         return fresh_directory(Path("runs"), stem, time.strftime("%Y%m%d-%H%M%S"))
-    claim_directory(requested, force, prog)
+    claim_directory(requested, force, prog, inputs)
     return requested
 
 
@@ -51,8 +65,8 @@ def dropped_if_left_empty(path: Path, made_here: bool) -> Iterator[None]:
 
 def drop_if_empty(path: Path, made_here: bool) -> None:
     """Remove run directory ``path`` when it was made for this run (``made_here``: a default
-    ``runs/...`` one; a ``--out`` one stays) and is empty (the run failed or was stopped before
-    it wrote anything it keeps)."""
+    ``runs/...`` one, or a ``--out`` one that did not exist; one that did stays) and is empty
+    (the run failed or was stopped before it wrote anything it keeps)."""
     if made_here and path.is_dir() and not any(path.iterdir()):
         path.rmdir()
 
@@ -71,7 +85,7 @@ def fresh_directory(parent: Path, stem: str, stamp: str) -> Path:
     raise OutputError(f"{parent}: 9999 run directories named {stem}-{stamp}-N already")
 
 
-def claim_directory(path: Path, force: bool, prog: str) -> None:
+def claim_directory(path: Path, force: bool, prog: str, inputs: Sequence[Path] = ()) -> None:
     """Check that run directory ``path`` may be written: missing or empty; or, with ``force``,
     a directory ``hil`` wrote, which is emptied (saying so on stderr).
 
@@ -79,7 +93,8 @@ def claim_directory(path: Path, force: bool, prog: str) -> None:
     ------
     OutputError
         ``path`` is a file; or it is not empty and ``force`` is false; or ``force`` is true but
-        it holds none of :data:`MARKERS` (so it is not ``hil``'s to clear).
+        it holds none of :data:`MARKERS` (so it is not ``hil``'s to clear), or something that
+        is not one of :data:`OUTPUTS` (the user's), or one of the ``inputs`` files.
     """
     if not path.exists():
         return
@@ -98,6 +113,22 @@ def claim_directory(path: Path, force: bool, prog: str) -> None:
             f"{path}: not a directory hil wrote (none of {', '.join(MARKERS)} in it); refusing "
             f"to empty it, even with --force"
         )
+    foreign = sorted(
+        e.name for e in entries if not any(fnmatch.fnmatchcase(e.name, p) for p in OUTPUTS)
+    )
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+        raise OutputError(
+            f"{path}: holds files hil did not write ({shown}); refusing to empty it, even with "
+            f"--force: choose another --out"
+        )
+    directory = path.resolve()
+    for source in inputs:
+        if source.is_file() and source.resolve().is_relative_to(directory):
+            raise OutputError(
+                f"{path}: holds {source}, which this command reads; refusing to empty it, even "
+                f"with --force: choose another --out"
+            )
     for entry in entries:
         if entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry)

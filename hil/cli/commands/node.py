@@ -123,11 +123,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if log is not None:
         new_log_file(log, args.force)
     open_bus(interface, channel, bitrate).shutdown()  # fail early, with a one-line error
-    out = run_directory(args.out, f"node-{args.role}", args.force, f"hil node {args.role}")
+    made_here = args.out is None or not args.out.exists()  # dropped again if left empty
+    out = run_directory(args.out, f"node-{args.role}", args.force, f"hil node {args.role}",
+                        [Path(args.scenario)])  # fmt: skip
     hooks = _hooks(args, scenario, lambda: open_bus(interface, channel, bitrate))
     clock = WallClock()
     live = open_live(f"node {args.role}", args.live)
-    with dropped_if_left_empty(out, args.out is None):
+    with dropped_if_left_empty(out, made_here):
         try:
             summary = run_node(scenario, (args.role,), out, lambda: open_bus(interface, channel,
                                bitrate), clock=clock, channel_name=channel, frames_path=log,
@@ -150,7 +152,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             if live is not None:
                 live.close()
     if not (out / "summary.json").exists():
-        drop_if_empty(out, args.out is None)
+        drop_if_empty(out, made_here)
         print(f"hil node {args.role}: stopped before it started", file=sys.stderr)
         return 130
     summary = summary or _read_summary(out)

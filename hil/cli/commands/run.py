@@ -90,12 +90,13 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
     overrides = scenario_overrides(args, RUN_OPTIONS)
     scenario = load_scenario(args.scenario, overrides)
     warn_ignored("run", scenario, args.scenario, overrides, LOCKSTEP_IGNORES)
-    out = run_directory(args.out, scenario.name, args.force, "hil run")
+    made_here = args.out is None or not args.out.exists()  # dropped again if left empty
+    out = run_directory(args.out, scenario.name, args.force, "hil run", [Path(args.scenario)])
     _announce_a_long_run(scenario, args.realtime, args.quiet)
     bar = ProgressBar(scenario.run.duration, f"hil run {scenario.name}",
                       enabled=False if args.quiet else None)  # fmt: skip
     try:
-        with dropped_if_left_empty(out, args.out is None), contextlib.ExitStack() as stack:
+        with dropped_if_left_empty(out, made_here), contextlib.ExitStack() as stack:
             live = open_live("run", args.live)
             views = [] if live is None else [stack.enter_context(live)]
             with bar:

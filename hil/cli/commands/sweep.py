@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
     plan = make_plan(args.scenario, scenario_overrides(args, RUN_OPTIONS), args.vary, args.runs)
     name = Path(plan.scenario).stem
-    out = run_directory(args.out, f"sweep-{name}", args.force, "hil sweep")
+    out = run_directory(args.out, f"sweep-{name}", args.force, "hil sweep", [Path(args.scenario)])
     bar = ProgressBar(plan.total, f"hil sweep {name}", unit="runs",
                       enabled=False if args.quiet else None)  # fmt: skip
     try:
