@@ -1,7 +1,10 @@
 """The run plots: every figure drawn from a written trace, log labels in plain text."""
 
 import itertools
+import json
 import multiprocessing
+import os
+import time
 
 import numpy as np
 import pytest
@@ -132,3 +135,54 @@ def test_shares_cover_every_figure_once(tmp_path):
         pytest.raises(ValueError, match="every figure"),
     ):
         workers.plot(run)
+
+
+def _poll(condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
+
+
+def _gone(pid):
+    """True once process ``pid`` has exited (a zombie not yet reaped counts as gone)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    with open(f"/proc/{pid}/stat") as stat:
+        return stat.read().rsplit(")", 1)[1].split()[0] == "Z"
+
+
+def test_a_run_stopped_while_its_plots_are_drawn_stops_every_worker_and_says_it_is_whole(
+    tmp_path, monkeypatch, capfd
+):
+    import hil.report.run_plots as run_plots
+    from hil.cli.main import main
+    from hil.report.plot_workers import SHARES
+
+    drawing = tmp_path / "drawing"
+    drawing.mkdir()
+
+    def drawing_for_a_minute(run_dir, voltage_max=None, share=None, blanks=None):
+        (drawing / str(os.getpid())).touch()
+        time.sleep(60.0)
+        return []
+
+    def interrupted_while_drawn(self, run_dir, voltage_max=None):
+        for connection in self._connections:
+            connection.send((run_dir, voltage_max))
+        _poll(lambda: len(list(drawing.iterdir())) == len(SHARES))
+        raise KeyboardInterrupt  # Ctrl-C while every worker draws
+
+    monkeypatch.setattr(run_plots, "plot_run", drawing_for_a_minute)  # the workers fork after
+    monkeypatch.setattr(PlotWorkers, "plot", interrupted_while_drawn)
+    out = tmp_path / "run"
+    assert main(["run", "paper-fig4", "--duration", "0.5", "--quiet", "--out", str(out)]) == 130
+    pids = [int(p.name) for p in drawing.iterdir()]
+    _poll(lambda: all(_gone(pid) for pid in pids), timeout=5.0)  # not after their minute
+    err = capfd.readouterr().err
+    assert err == f"hil run: interrupted after the run, while its plots were drawn: the run is " \
+                  f"whole in {out}\n"  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is False and summary["duration"] == 0.5

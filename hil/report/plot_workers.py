@@ -21,8 +21,10 @@ here, in the run's process.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
+import signal
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -141,6 +143,15 @@ def _serve(
             os._exit(0)
         forked.append(pid)
         connection.close()
+    if forked:  # stopped by the run (PlotWorkers.close), stop the workers forked here too
+
+        def stop(signum: int, frame: object) -> None:
+            for pid in forked:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGTERM)
+            os._exit(0)
+
+        signal.signal(signal.SIGTERM, stop)
     _draw(connections[0], shares[0])
     for pid in forked:
         os.waitpid(pid, 0)
@@ -149,8 +160,8 @@ def _serve(
 def _draw(connection: Connection, share: tuple[str, ...]) -> None:
     """Make the blank figures of ``share`` and their ticks while the run runs (until the job
     arrives), draw them for the run asked for on ``connection`` (once) and send back the files
-    written, or the exception; nothing when it is closed without a job (the run failed or
-    stopped)."""
+    written, or the exception; nothing when it is closed without a job, or before the figures
+    are sent (the run failed or was stopped)."""
     from hil.report.run_plots import blank, plot_run, ticks_ahead
 
     blanks = {name: blank(name) for name in share}
@@ -165,4 +176,5 @@ def _draw(connection: Connection, share: tuple[str, ...]) -> None:
         outcome: Any = plot_run(run_dir, voltage_max, share, blanks)
     except Exception as exc:
         outcome = exc
-    connection.send(outcome)
+    with contextlib.suppress(BrokenPipeError):  # the run no longer waits for them
+        connection.send(outcome)

@@ -105,6 +105,8 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
                                        plots=painter is not None, clock=clock, views=views,
                                        painter=painter)  # fmt: skip
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM (hil.cli.main)
+        if painter is not None:
+            painter.close(wait=0.0)  # no figure drawn after the command has ended
         print(f"hil run: interrupted {_reached(out, scenario.run.duration)}", file=sys.stderr)
         return 130
     tracking = summary.tracking
@@ -136,8 +138,10 @@ def _reached(out: Path, duration: float) -> str:
     path = out / "summary.json"
     if not path.is_file():
         return "before the run started"
-    reached = RunSummary.read(path).duration
-    return f"at t = {reached:.2f} s of {duration:g} s; what ran is in {out}"
+    summary = RunSummary.read(path)
+    if not summary.interrupted:
+        return f"after the run, while its plots were drawn: the run is whole in {out}"
+    return f"at t = {summary.duration:.2f} s of {duration:g} s; what ran is in {out}"
 
 
 #: [s] a run expected to take longer than this says so before it starts.
