@@ -1,11 +1,12 @@
 """Every reference kind a scenario can name builds the trajectory it describes."""
 
 import math
+import re
 
 import numpy as np
 import pytest
 
-from hil.errors import ScenarioError
+from hil.errors import PlanningError, ScenarioError
 from hil.scenario.loader import load_scenario
 from hil.scenario.reference import build_reference
 from planner.csv_io import ReferenceFileError
@@ -67,6 +68,10 @@ def test_csv_errors_name_the_file(tmp_path):
     bad.write_text("x,y\n0,0\n1,oops\n")
     with pytest.raises(ReferenceFileError, match=r"bad\.csv:3"):
         _ref("reference.kind=csv", f"reference.path='{bad}'")
+    back = tmp_path / "back.csv"
+    back.write_text("x,y\n0,0\n1,0\n0,0\n")  # out and back on itself: no path to plan
+    with pytest.raises(PlanningError, match=rf"^{re.escape(str(back))}: .* reverses direction"):
+        _ref("reference.kind=csv", f"reference.path='{back}'")
 
 
 def test_a_timed_reference_faster_than_the_speed_limit_is_refused(tmp_path):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hil.errors import ScenarioError
+from hil.errors import PlanningError, ScenarioError
 from hil.registry import Registry
 from hil.scenario.plan_cache import cached_plan
 from hil.scenario.sections import PlanSection, ReferenceSection, Scenario
@@ -111,9 +111,12 @@ def csv_reference(scenario: Scenario, path: Path) -> Trajectory:
     points = load_waypoints_csv(path)
     end_speed = None if p.free_end else p.goal_speed
     limits = _limits(p, scenario.robot.track_width)
-    trajectory, _, _ = plan_through(
-        points, limits, p.start_speed, end_speed, samples=p.samples, reverse=reverse
-    )
+    try:
+        trajectory, _, _ = plan_through(
+            points, limits, p.start_speed, end_speed, samples=p.samples, reverse=reverse
+        )
+    except PlanningError as exc:  # a cusp, an unreachable speed: say which file it is in
+        raise PlanningError(f"{path}: {exc}") from None
     return trajectory
 
 
