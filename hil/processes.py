@@ -1,12 +1,15 @@
-"""What this project's worker processes share: the CPUs this process may run on (the size of a
+"""What this project's processes share: the CPUs this process may run on (the size of a
 sweep's local pool; whether a run has a core to spare for a worker), how a run's workers are
-started, and a worker's signals."""
+started, a worker's signals, and the handlers a command puts in for a while."""
 
 from __future__ import annotations
 
 import os
 import signal
-from typing import TYPE_CHECKING
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from multiprocessing.context import ForkContext
@@ -36,3 +39,21 @@ def as_worker() -> None:
     Ctrl-C)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+@contextmanager
+def handling_stops(handler: Callable[[int, Any], None]) -> Iterator[None]:
+    """While inside, ``handler`` takes SIGINT and SIGTERM wherever a Python handler has them now
+    (Ctrl-C; SIGTERM under ``hil``, which turns it into Ctrl-C). Signals left to the system
+    (ignored, or killing the process) are not touched; nor is anything outside the main thread,
+    which signals never reach. The handlers are restored on leaving."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for number in (signal.SIGINT, signal.SIGTERM):
+            if callable(signal.getsignal(number)):
+                previous[number] = signal.signal(number, handler)
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)

@@ -100,3 +100,30 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130_without_traceback(tmp_path):
     assert sorted(p.name for p in (out / "runs").iterdir()) == [
         f"{int(r['run']):04d}" for r in rows
     ]
+
+
+def test_a_second_stop_does_not_cut_short_the_cleanup_of_the_first(tmp_path, monkeypatch, capsys):
+    import hil.cli.progress
+    import hil.sweep.run
+
+    tidy = hil.sweep.run.tidy_runs
+
+    def stopped_at_the_first_row(self, done):
+        if done == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C
+
+    def stopped_again_while_tidying(out):
+        os.kill(os.getpid(), signal.SIGINT)  # a second, as `timeout` sends to the group
+        tidy(out)
+
+    monkeypatch.setattr(hil.cli.progress.ProgressBar, "update", stopped_at_the_first_row)
+    monkeypatch.setattr(hil.sweep.run, "tidy_runs", stopped_again_while_tidying)
+    out = tmp_path / "s"
+    argv = ["sweep", "paper-fig4", "--duration", "1", "--runs", "6", "--workers", "1",
+            "--no-plots", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 130
+    err = capsys.readouterr().err
+    kept = re.escape(str(out / "sweep.csv"))
+    assert re.fullmatch(rf"hil sweep: interrupted; \d of 6 runs finished, kept in {kept}\n", err)
+    assert json.loads((out / "sweep.json").read_text())["interrupted"] is True
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored

@@ -15,8 +15,6 @@ for the next deadline.
 from __future__ import annotations
 
 import math
-import signal
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -24,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hil.errors import ParameterError
+from hil.processes import handling_stops
 
 
 @dataclass
@@ -184,26 +183,14 @@ class Scheduler:
 def _interrupts_between_ticks() -> Iterator[list[bool]]:
     """While inside, a SIGINT or SIGTERM that a Python handler would turn into an exception
     where it lands (Ctrl-C; SIGTERM under ``hil``) sets ``stop[0]`` instead, and the scheduler
-    raises KeyboardInterrupt at the next tick (a second one raises at once, for a stuck tick).
-    Signals left to the system (ignored, or killing the process) are not touched; nor is
-    anything outside the main thread, which signals never reach. The handlers are restored
-    after."""
+    raises KeyboardInterrupt at the next tick (a second one raises at once, for a stuck tick;
+    see :func:`~hil.processes.handling_stops` for which signals are taken)."""
     stop = [False]
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
 
     def request(signum: int, frame: object) -> None:
         if stop[0]:  # asked twice: a tick is stuck, stop where it is
             raise KeyboardInterrupt
         stop[0] = True
 
-    previous = {}
-    for number in (signal.SIGINT, signal.SIGTERM):
-        if callable(signal.getsignal(number)):
-            previous[number] = signal.signal(number, request)
-    try:
+    with handling_stops(request):
         yield stop
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)

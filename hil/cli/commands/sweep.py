@@ -9,13 +9,17 @@ Outputs go to ``--out DIR`` (default ``runs/sweep-<scenario>-<timestamp>/``, a D
 empty refused unless ``--force``): ``sweep.csv`` (a row per run, written as runs finish),
 ``sweep.json`` (statistics, failed runs), the plots ``hist_rms_error.png`` and ``vs_<KEY>.png``,
 and ``runs/NNNN/`` for the runs kept (``--keep``).
-Exit code 0 when every run succeeded, 1 when some failed, 130 on Ctrl-C (finished rows are kept).
+Exit code 0 when every run succeeded, 1 when some failed, 130 on Ctrl-C (finished rows are kept;
+a second Ctrl-C or SIGTERM does not cut that cleanup short).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from hil.cli.options import (
@@ -29,6 +33,7 @@ from hil.cli.options import (
     scenario_overrides,
 )
 from hil.cli.outputs import add_force_option, run_directory
+from hil.processes import handling_stops
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -77,17 +82,18 @@ def run(args: argparse.Namespace) -> int:
     out = run_directory(args.out, f"sweep-{name}", args.force, "hil sweep", [Path(args.scenario)])
     bar = ProgressBar(plan.total, f"hil sweep {name}", unit="runs",
                       enabled=False if args.quiet else None)  # fmt: skip
-    try:
-        with bar, open_executor(args.workers, args.scheduler) as (executor, label):
-            report = run_sweep(plan, out, executor, args.keep, bar.update, label)
-    except SweepInterrupted as stop:
-        report = stop.report
-        tidy_runs(out)  # the workers are stopped: drop the directories of unfinished runs
-        if not args.no_plots:
-            plot_sweep(out)
-        print(f"hil sweep: interrupted; {report['finished']} of {report['total']} runs "
-              f"finished, kept in {out / 'sweep.csv'}", file=sys.stderr)  # fmt: skip
-        return 130
+    with _stopped_once():
+        try:
+            with bar, open_executor(args.workers, args.scheduler) as (executor, label):
+                report = run_sweep(plan, out, executor, args.keep, bar.update, label)
+        except SweepInterrupted as stop:
+            report = stop.report
+            tidy_runs(out)  # the workers are stopped: drop the directories of unfinished runs
+            if not args.no_plots:
+                plot_sweep(out)
+            print(f"hil sweep: interrupted; {report['finished']} of {report['total']} runs "
+                  f"finished, kept in {out / 'sweep.csv'}", file=sys.stderr)  # fmt: skip
+            return 130
     if not args.no_plots:
         plot_sweep(out)
     shown = 5  # failed runs listed on stderr; sweep.json has them all
@@ -99,6 +105,23 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(_summary_line(name, report, out))
     return 1 if report["failed"] else 0
+
+
+@contextmanager
+def _stopped_once() -> Iterator[None]:
+    """While inside, the first Ctrl-C or SIGTERM stops the sweep (KeyboardInterrupt) and later
+    ones are ignored, so that they do not cut short the cleanup that follows (bounded: the
+    workers are terminated, not waited for); ``timeout`` and a signal to the process group
+    deliver two at once. Which signals: :func:`~hil.processes.handling_stops`."""
+
+    def stop(signum: int, frame: object) -> None:
+        for number in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(number) is stop:
+                signal.signal(number, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    with handling_stops(stop):
+        yield
 
 
 def _summary_line(name: str, report: dict, out: Path) -> str:
