@@ -106,7 +106,7 @@ def test_per_message_entries_override_the_messages_they_name():
     ],
 )
 def test_bad_faults_are_one_line_errors_naming_the_key(override, message):
-    with pytest.raises(ScenarioError, match=message) as info:
+    with pytest.raises(ScenarioError, match=rf"^(default|--set): {message}") as info:
         load_scenario("default", [override])
     assert "\n" not in str(info.value)
 
