@@ -89,7 +89,8 @@ def test_per_message_entries_override_the_messages_they_name():
         ),
         (
             'faults.per_message=[{message = "PoseMeasurement", reorder = 2}]',
-            r"faults.per_message.PoseMeasurement.reorder must be in \[0, 1\], got 2",
+            r"faults.per_message\[0\]: faults.per_message.PoseMeasurement.reorder must be in "
+            r"\[0, 1\], got 2",
         ),
         (
             'faults.per_message=[{message = "EStop"}, {message = "EStop", drop = 1}]',

@@ -4,6 +4,7 @@ plot draws one subplot per unit from the same decoded values."""
 
 import csv
 import io
+import os
 import re
 from decimal import Decimal
 
@@ -204,3 +205,4 @@ def test_hil_decode_keeps_an_existing_csv_and_never_writes_over_its_log(log, tmp
     assert main(["decode", str(log), "--csv", str(log), "--force"]) == 2
     assert log.read_bytes() == recorded
     assert f"--csv {log}: is the file being read ({log}); choose another" in capsys.readouterr().err
+    assert main(["decode", str(log), "--csv", os.devnull]) == 0  # a device is no file to keep

@@ -141,6 +141,17 @@ def test_node_refuses_a_used_out_directory_and_an_existing_log(tmp_path):
     assert not (tmp_path / "o2").exists()
 
 
+def test_force_replaces_a_node_run_whose_log_is_in_its_out_directory(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()  # the log's directory must exist
+    node = ["node", "sim", "--interface", "virtual", "--wait", "0", "--duration", "0.3",
+            "--out", str(out), "--log", str(out / "can.blf"), "--force"]  # fmt: skip
+    for _ in range(2):
+        result = hil(*node)
+        assert result.returncode == 0, result.stderr
+    assert {"can.blf", "summary.json"} <= {p.name for p in out.iterdir()}
+
+
 def test_record_refuses_an_existing_log_unless_force(tmp_path):
     log = tmp_path / "x.blf"
     log.write_bytes(b"an earlier recording")

@@ -42,14 +42,19 @@ def add_force_option(p: argparse.ArgumentParser | Any, what: str) -> None:
 
 
 def run_directory(
-    requested: Path | None, stem: str, force: bool, prog: str, inputs: Sequence[Path] = ()
+    requested: Path | None,
+    stem: str,
+    force: bool,
+    prog: str,
+    inputs: Sequence[Path] = (),
+    writes: Sequence[Path] = (),
 ) -> Path:
-    """The directory a run writes to: ``requested`` (see :func:`claim_directory`, ``inputs``
-    the files the command reads), or a fresh ``runs/<stem>-<time>`` (see
-    :func:`fresh_directory`) when None."""
+    """The directory a run writes to: ``requested`` (see :func:`claim_directory`: ``inputs``
+    the files the command reads, ``writes`` files it writes besides :data:`OUTPUTS`), or a
+    fresh ``runs/<stem>-<time>`` (see :func:`fresh_directory`) when None."""
     if requested is None:
         return fresh_directory(Path("runs"), stem, time.strftime("%Y%m%d-%H%M%S"))
-    claim_directory(requested, force, prog, inputs)
+    claim_directory(requested, force, prog, inputs, writes)
     return requested
 
 
@@ -85,7 +90,13 @@ def fresh_directory(parent: Path, stem: str, stamp: str) -> Path:
     raise OutputError(f"{parent}: 9999 run directories named {stem}-{stamp}-N already")
 
 
-def claim_directory(path: Path, force: bool, prog: str, inputs: Sequence[Path] = ()) -> None:
+def claim_directory(
+    path: Path,
+    force: bool,
+    prog: str,
+    inputs: Sequence[Path] = (),
+    writes: Sequence[Path] = (),
+) -> None:
     """Check that run directory ``path`` may be written: missing or empty; or, with ``force``,
     a directory ``hil`` wrote, which is emptied (saying so on stderr).
 
@@ -94,7 +105,8 @@ def claim_directory(path: Path, force: bool, prog: str, inputs: Sequence[Path] =
     OutputError
         ``path`` is a file; or it is not empty and ``force`` is false; or ``force`` is true but
         it holds none of :data:`MARKERS` (so it is not ``hil``'s to clear), or something that
-        is not one of :data:`OUTPUTS` (the user's), or one of the ``inputs`` files.
+        is neither one of :data:`OUTPUTS` nor of the ``writes`` files (the user's), or one of
+        the ``inputs`` files.
     """
     if not path.exists():
         return
@@ -113,8 +125,11 @@ def claim_directory(path: Path, force: bool, prog: str, inputs: Sequence[Path] =
             f"{path}: not a directory hil wrote (none of {', '.join(MARKERS)} in it); refusing "
             f"to empty it, even with --force"
         )
+    own = {w.resolve() for w in writes}
     foreign = sorted(
-        e.name for e in entries if not any(fnmatch.fnmatchcase(e.name, p) for p in OUTPUTS)
+        e.name
+        for e in entries
+        if not any(fnmatch.fnmatchcase(e.name, p) for p in OUTPUTS) and e.resolve() not in own
     )
     if foreign:
         shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
@@ -140,19 +155,20 @@ def claim_directory(path: Path, force: bool, prog: str, inputs: Sequence[Path] =
 
 def new_log_file(path: Path, force: bool, what: str = "log") -> None:
     """Check that file ``path`` (a ``what``: a log, a CSV) may be written: its directory
-    exists, and it does not (or ``force``: it is a file, to be overwritten).
+    exists, and it is no file yet (or ``force``: it is one, to be overwritten); a pipe or a
+    device (``/dev/stdout``) is written as it is.
 
     Raises
     ------
     OutputError
-        Its directory does not exist, it is a directory, or it exists and ``force`` is false.
+        Its directory does not exist, it is a directory, or it is a file and ``force`` is false.
     """
     parent = path.parent
     if not parent.is_dir():
         raise OutputError(f"{path}: no such directory {str(parent)!r} to write the {what} in")
     if path.is_dir():
         raise OutputError(f"{path}: is a directory, expected a {what} file")
-    if path.exists() and not force:
+    if path.is_file() and not force:
         raise OutputError(
             f"{path}: the {what} exists; choose another name, or add --force to overwrite it"
         )

@@ -132,10 +132,19 @@ def _serve(
     from hil.report.run_plots import warm_up
 
     warm_up()
-    forked = []
+    forked: list[int] = []
+
+    def stop(signum: int, frame: object) -> None:  # stopped by the run (PlotWorkers.close)
+        for pid in forked:  # and the workers forked here with it
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+        os._exit(0)
+
+    signal.signal(signal.SIGTERM, stop)
     for connection, share in zip(connections[1:], shares[1:], strict=True):
         pid = os.fork()
         if pid == 0:  # a further worker: serve this connection only, then leave at once
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
             for other in connections:
                 if other is not connection:
                     other.close()
@@ -143,18 +152,10 @@ def _serve(
             os._exit(0)
         forked.append(pid)
         connection.close()
-    if forked:  # stopped by the run (PlotWorkers.close), stop the workers forked here too
-
-        def stop(signum: int, frame: object) -> None:
-            for pid in forked:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signal.SIGTERM)
-            os._exit(0)
-
-        signal.signal(signal.SIGTERM, stop)
     _draw(connections[0], shares[0])
     for pid in forked:
         os.waitpid(pid, 0)
+    forked.clear()
 
 
 def _draw(connection: Connection, share: tuple[str, ...]) -> None:
@@ -176,5 +177,5 @@ def _draw(connection: Connection, share: tuple[str, ...]) -> None:
         outcome: Any = plot_run(run_dir, voltage_max, share, blanks)
     except Exception as exc:
         outcome = exc
-    with contextlib.suppress(BrokenPipeError):  # the run no longer waits for them
+    with contextlib.suppress(OSError):  # the run no longer waits for them
         connection.send(outcome)

@@ -319,10 +319,9 @@ def toml_value(value: Any) -> str:
 def _in_section(where: str, message: str, fields: Mapping[str, Any]) -> str:
     """``message`` of a check inside section ``where``: a message that starts with a field's
     name (``rate_hz must be > 0 Hz``) names it as ``where.rate_hz``; one that names its key in
-    full, from its section on (``faults.drop must be ...``), is left as it is; any other is
+    full (``faults.drop must be ...`` in ``faults``) is left as it is; any other is
     prefixed ``where:``."""
-    section = where.split(".", 1)[0].split("[", 1)[0]
-    if not where or message.startswith((f"{section}.", f"{section}[")):
+    if not where or message.startswith((f"{where}.", f"{where}[")):
         return message
     head = message.split(" ", 1)[0].split("[", 1)[0].split(".", 1)[0].rstrip(":")
     return _join(where, message) if head in fields else f"{where}: {message}"

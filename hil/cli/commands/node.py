@@ -125,7 +125,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     open_bus(interface, channel, bitrate).shutdown()  # fail early, with a one-line error
     made_here = args.out is None or not args.out.exists()  # dropped again if left empty
     out = run_directory(args.out, f"node-{args.role}", args.force, f"hil node {args.role}",
-                        [Path(args.scenario)])  # fmt: skip
+                        [Path(args.scenario)], [] if log is None else [log])  # fmt: skip
     hooks = _hooks(args, scenario, lambda: open_bus(interface, channel, bitrate))
     clock = WallClock()
     live = open_live(f"node {args.role}", args.live)

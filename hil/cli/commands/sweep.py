@@ -10,14 +10,14 @@ empty refused unless ``--force``): ``sweep.csv`` (a row per run, written as runs
 ``sweep.json`` (statistics, failed runs), the plots ``hist_rms_error.png`` and ``vs_<KEY>.png``,
 and ``runs/NNNN/`` for the runs kept (``--keep``).
 Exit code 0 when every run succeeded, 1 when some failed, 130 on Ctrl-C (finished rows are kept;
-a second Ctrl-C or SIGTERM does not cut that cleanup short).
+a second Ctrl-C or SIGTERM within a second of the first does not cut that cleanup short).
 """
 
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -107,18 +107,25 @@ def run(args: argparse.Namespace) -> int:
     return 1 if report["failed"] else 0
 
 
+#: [s] a second Ctrl-C or SIGTERM this soon after the first is taken for the same stop
+SAME_STOP = 1.0
+
+
 @contextmanager
 def _stopped_once() -> Iterator[None]:
-    """While inside, the first Ctrl-C or SIGTERM stops the sweep (KeyboardInterrupt) and later
-    ones are ignored, so that they do not cut short the cleanup that follows (bounded: the
-    workers are terminated, not waited for); ``timeout`` and a signal to the process group
-    deliver two at once. Which signals: :func:`~hil.processes.handling_stops`."""
+    """While inside, the first Ctrl-C or SIGTERM stops the sweep (KeyboardInterrupt), and one
+    within :data:`SAME_STOP` of it is taken for the same: ``timeout`` and a signal to the
+    process group deliver two at once, and the second would cut short the cleanup that follows
+    the first. A later one stops the cleanup too. Which signals:
+    :func:`~hil.processes.handling_stops`."""
+    first: list[float] = []
 
     def stop(signum: int, frame: object) -> None:
-        for number in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(number) is stop:
-                signal.signal(number, signal.SIG_IGN)
-        raise KeyboardInterrupt
+        if not first:
+            first.append(time.monotonic())
+            raise KeyboardInterrupt
+        if time.monotonic() - first[0] > SAME_STOP:
+            raise KeyboardInterrupt
 
     with handling_stops(stop):
         yield
