@@ -58,6 +58,13 @@ def run_directory(
     return requested
 
 
+def made_for_the_run(requested: Path | None) -> bool:
+    """True when the run directory will be made for this run (ask before the run makes it): a
+    default ``runs/...`` one (``requested`` None), or an ``--out`` that does not exist yet. Only
+    such a one is dropped again by :func:`drop_if_empty`."""
+    return requested is None or not requested.exists()
+
+
 @contextmanager
 def dropped_if_left_empty(path: Path, made_here: bool) -> Iterator[None]:
     """On an exception in the block, :func:`drop_if_empty` run directory ``path``."""
@@ -69,9 +76,9 @@ def dropped_if_left_empty(path: Path, made_here: bool) -> Iterator[None]:
 
 
 def drop_if_empty(path: Path, made_here: bool) -> None:
-    """Remove run directory ``path`` when it was made for this run (``made_here``: a default
-    ``runs/...`` one, or a ``--out`` one that did not exist; one that did stays) and is empty
-    (the run failed or was stopped before it wrote anything it keeps)."""
+    """Remove run directory ``path`` when it was made for this run (``made_here``, from
+    :func:`made_for_the_run`) and is empty (the run failed or was stopped before it wrote
+    anything it keeps)."""
     if made_here and path.is_dir() and not any(path.iterdir()):
         path.rmdir()
 

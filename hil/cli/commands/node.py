@@ -44,6 +44,7 @@ from hil.cli.outputs import (
     add_force_option,
     drop_if_empty,
     dropped_if_left_empty,
+    made_for_the_run,
     new_log_file,
     run_directory,
 )
@@ -123,7 +124,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if log is not None:
         new_log_file(log, args.force)
     open_bus(interface, channel, bitrate).shutdown()  # fail early, with a one-line error
-    made_here = args.out is None or not args.out.exists()  # dropped again if left empty
+    made_here = made_for_the_run(args.out)
     out = run_directory(args.out, f"node-{args.role}", args.force, f"hil node {args.role}",
                         [Path(args.scenario)], [] if log is None else [log])  # fmt: skip
     hooks = _hooks(args, scenario, lambda: open_bus(interface, channel, bitrate))

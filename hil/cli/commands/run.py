@@ -29,7 +29,12 @@ from hil.cli.options import (
     scenario_overrides,
     warn_ignored,
 )
-from hil.cli.outputs import add_force_option, dropped_if_left_empty, run_directory
+from hil.cli.outputs import (
+    add_force_option,
+    dropped_if_left_empty,
+    made_for_the_run,
+    run_directory,
+)
 
 if TYPE_CHECKING:
     from hil.report.plot_workers import PlotWorkers
@@ -90,7 +95,7 @@ def _run(args: argparse.Namespace, painter: PlotWorkers | None) -> int:
     overrides = scenario_overrides(args, RUN_OPTIONS)
     scenario = load_scenario(args.scenario, overrides)
     warn_ignored("run", scenario, args.scenario, overrides, LOCKSTEP_IGNORES)
-    made_here = args.out is None or not args.out.exists()  # dropped again if left empty
+    made_here = made_for_the_run(args.out)
     out = run_directory(args.out, scenario.name, args.force, "hil run", [Path(args.scenario)])
     _announce_a_long_run(scenario, args.realtime, args.quiet)
     bar = ProgressBar(scenario.run.duration, f"hil run {scenario.name}",
